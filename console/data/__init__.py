@@ -1,0 +1,1 @@
+"""Crash-safe episode files and the LeRobot v3 exporter."""

@@ -1,0 +1,1 @@
+"""The paper's policy: masked-depth spatial attention, SKNet, hierarchical LSTM; training and runner."""

@@ -1,0 +1,1 @@
+"""Robot description, kinematics, IK, teleop mapping, and the Robot interface backends implement."""

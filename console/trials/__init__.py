@@ -1,0 +1,1 @@
+"""Participants, study sessions and trials in SQLite; statistics and paper-style reports."""
