@@ -1,0 +1,121 @@
+"""The ``dressing-console`` command line (names fixed by ARCHITECTURE.md).
+
+Each subcommand is implemented by a ``run_cli(args) -> int`` function in the module that owns the
+work; this file only declares the arguments and imports that module when the subcommand runs, so
+``--help`` and light commands never pay for torch or transformers.
+A ``UserError`` anywhere becomes one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from console.errors import UserError
+
+BENCHES = ("loop", "sim", "perception", "policy", "stream")
+
+
+def float_list(text: str) -> list[float]:
+    """Parse ``"30,40,50"``."""
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+
+
+def str_list(text: str) -> list[str]:
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="dressing-console", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    # --- serve ------------------------------------------------------------------------------
+    s = sub.add_parser("serve", help="start the operator console")
+    s.set_defaults(module="console.app")
+    s.add_argument("--robot", default="sim", choices=["sim"], help="robot backend")
+    s.add_argument("--host", default="127.0.0.1")
+    s.add_argument("--port", type=int, default=8080)
+    s.add_argument("--urdf", default=None, help="a manufacturer URDF (same joint names) instead of ours")
+    s.add_argument("--data", default="sessions", help="data root (demos, trials, models, console.sqlite)")
+    s.add_argument("--policy", default="shipped", help="checkpoint to load for autonomous runs, or 'shipped'")
+    s.add_argument("--segmenter", default="builtin", choices=["builtin", "sam2", "oracle"])
+    s.add_argument("--depth", default="sim", choices=["sim", "dam"])
+    s.add_argument("--sam2-model", default="facebook/sam2.1-hiera-tiny", help="model id or local folder")
+    s.add_argument("--dam-model", default="depth-anything/Depth-Anything-V2-Small-hf", help="id or folder")
+    s.add_argument("--camera", default=None, help="OpenCV camera: device index, stream URL or video file")
+    s.add_argument("--passcode", default=None, help="required for a non-local --host (or $CONSOLE_PASSCODE)")
+    s.add_argument("--config", default=None, help="TOML file overriding console defaults")
+
+    # --- demos ------------------------------------------------------------------------------
+    d = sub.add_parser("demos", help="write scripted-expert demonstrations from the simulator")
+    d.set_defaults(module="console.sim.demos")
+    d.add_argument("--count", type=int, default=12)
+    d.add_argument("--out", required=True)
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--image-size", type=int, default=128, help="camera width in px (height = 3/4)")
+    d.add_argument("--ticks", type=int, default=210)
+
+    # --- train ------------------------------------------------------------------------------
+    t = sub.add_parser("train", help="train the policy on demonstration episodes")
+    t.set_defaults(module="console.policy.train")
+    t.add_argument("--demos", required=True)
+    t.add_argument("--out", required=True)
+    t.add_argument("--variant", default="full", choices=["full", "no_dam", "no_sknet", "no_hlstm", "no_sam_dam"])
+    t.add_argument("--preset", default="default", choices=["default", "paper", "tiny"])
+    t.add_argument("--epochs", type=int, default=None)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--resume", action="store_true")
+
+    # --- evaluate ---------------------------------------------------------------------------
+    e = sub.add_parser("evaluate", help="closed-loop success rates in the simulator")
+    e.set_defaults(module="console.evaluate")
+    e.add_argument("--policy", required=True, help="'expert', 'shipped' or a checkpoint file")
+    e.add_argument("--trials", type=int, default=2, help="trials (seeds) per condition")
+    e.add_argument("--foot-lengths", type=float_list, default=[19.0])
+    e.add_argument("--angles", type=float_list, default=[30.0, 40.0, 50.0])
+    e.add_argument("--backgrounds", type=str_list, default=["known"])
+    e.add_argument("--segmenter", default="oracle", choices=["builtin", "oracle"])
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--json", action="store_true")
+
+    # --- report / export --------------------------------------------------------------------
+    r = sub.add_parser("report", help="paper-style tables, statistics and figures from logged trials")
+    r.set_defaults(module="console.trials.report")
+    r.add_argument("--data", default="sessions")
+    r.add_argument("--out", required=True)
+
+    x = sub.add_parser("export", help="export demos (and trials) for other tools")
+    x.set_defaults(module="console.data.lerobot")
+    x.add_argument("format", choices=["lerobot"])
+    x.add_argument("--data", default="sessions")
+    x.add_argument("--out", required=True)
+    x.add_argument("--include-trials", action="store_true")
+
+    # --- bench ------------------------------------------------------------------------------
+    b = sub.add_parser("bench", help="speed measurements, one JSON object on the last line")
+    b.set_defaults(module="benchmarks")
+    b.add_argument("what", choices=BENCHES)
+    b.add_argument("--json", action="store_true")
+    b.add_argument("--seconds", type=float, default=10.0, help="how long to measure (loop, stream)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        module = importlib.import_module(args.module)
+        return int(module.run_cli(args) or 0)
+    except UserError as err:
+        print(f"dressing-console {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
