@@ -55,6 +55,7 @@ class SceneTruth:
     failure: str | None  # name of the failure rule that fired, None while fine
     insert_success: bool
     dress_success: bool
+    depth_m: np.ndarray | None = None  # (H, W) float32 metric z-depth of ``RobotState.rgb``, m; 0 = no hit
 
 
 @dataclass(frozen=True)
