@@ -179,7 +179,8 @@ class RobotModel:
         """A fresh pinocchio workspace for one thread."""
         return self.model.createData()
 
-    def _data(self, data: pin.Data | None) -> pin.Data:
+    def workspace(self, data: pin.Data | None = None) -> pin.Data:
+        """``data`` if given, else the calling thread's own pinocchio workspace."""
         if data is not None:
             return data
         d = getattr(self._local, "data", None)
@@ -195,9 +196,17 @@ class RobotModel:
         except KeyError:
             raise UserError(f"unknown joint {name!r} (not an actuated joint of {self.urdf_path.name})") from None
 
+    def has_joint(self, name: str) -> bool:
+        return name in self._index
+
+    @property
+    def pin_v_indices(self) -> np.ndarray:
+        """(n,) position of each of our joints in pinocchio's tangent vector (Jacobian columns)."""
+        return self._pin_v
+
     def to_pin_q(self, q: np.ndarray) -> np.ndarray:
         """Our q (n,) -> pinocchio configuration (model.nq,). Mimic joints have no entry (nq 0 with mimic=True)."""
-        q = self._check_q(q)
+        q = self.check_q(q)
         out = np.empty(self.model.nq)
         out[self._pin_q] = q
         return out
@@ -208,10 +217,11 @@ class RobotModel:
 
     def urdf_cfg(self, q: np.ndarray) -> np.ndarray:
         """Our q -> the yourdfpy/viser configuration, in ``urdf.actuated_joint_names`` order (locked joints 0)."""
-        q = self._check_q(q)
+        q = self.check_q(q)
         return np.array([q[self._index[n]] if n in self._index else 0.0 for n in self.urdf.actuated_joint_names])
 
-    def _check_q(self, q: np.ndarray) -> np.ndarray:
+    def check_q(self, q: np.ndarray) -> np.ndarray:
+        """q as a float array of shape (n,); ValueError (a caller bug) otherwise."""
         q = np.asarray(q, dtype=float)
         if q.shape != (self.n,):
             raise ValueError(f"q must have shape ({self.n},), got {q.shape}")
@@ -244,20 +254,20 @@ class RobotModel:
 
     def forward(self, q: np.ndarray, data: pin.Data | None = None) -> pin.Data:
         """Run forward kinematics and all frame placements; returns the data (``data.oMf``)."""
-        d = self._data(data)
+        d = self.workspace(data)
         pin.framesForwardKinematics(self.model, d, self.to_pin_q(q))
         return d
 
     def frame_pose(self, q: np.ndarray, frame: str, data: pin.Data | None = None) -> np.ndarray:
         """T_world_frame (4, 4)."""
-        d = self._data(data)
+        d = self.workspace(data)
         fid = self.frame_id(frame)
         pin.forwardKinematics(self.model, d, self.to_pin_q(q))
         return pin.updateFramePlacement(self.model, d, fid).homogeneous.copy()
 
     def frame_poses(self, q: np.ndarray, frames, data: pin.Data | None = None) -> np.ndarray:
         """(k, 4, 4) T_world_frame of each frame, one FK pass."""
-        d = self._data(data)
+        d = self.workspace(data)
         ids = [self.frame_id(f) for f in frames]
         pin.forwardKinematics(self.model, d, self.to_pin_q(q))
         return np.stack([pin.updateFramePlacement(self.model, d, i).homogeneous for i in ids])
@@ -300,14 +310,14 @@ class RobotModel:
     # ---------------------------------------------------------------- Jacobians and dynamics
     def frame_jacobian(self, q: np.ndarray, frame: str, data: pin.Data | None = None) -> np.ndarray:
         """(6, n) Jacobian of the frame, LOCAL_WORLD_ALIGNED (linear rows first), columns in our q order."""
-        d = self._data(data)
+        d = self.workspace(data)
         J = pin.computeFrameJacobian(self.model, d, self.to_pin_q(q), self.frame_id(frame),
                                      pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         return self.from_pin_v(J)
 
     def thumb_jacobians(self, q: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
         """(2, 3, n) translational Jacobians of the left and right thumb-tip FSRs (world axes)."""
-        d = self._data(data)
+        d = self.workspace(data)
         pin.computeJointJacobians(self.model, d, self.to_pin_q(q))
         pin.updateFramePlacements(self.model, d)
         out = np.empty((2, 3, self.n))
@@ -318,17 +328,17 @@ class RobotModel:
 
     def gravity_torque(self, q: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
         """(n,) Nm joint torques that hold the robot still against gravity."""
-        d = self._data(data)
+        d = self.workspace(data)
         return self.from_pin_v(pin.computeGeneralizedGravity(self.model, d, self.to_pin_q(q))).copy()
 
     def inverse_dynamics(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
                          data: pin.Data | None = None) -> np.ndarray:
         """(n,) Nm torques for the motion (q, dq rad/s, ddq rad/s^2) by RNEA (gravity included)."""
-        d = self._data(data)
+        d = self.workspace(data)
         v = np.zeros(self.model.nv)
         a = np.zeros(self.model.nv)
-        v[self._pin_v] = self._check_q(dq)
-        a[self._pin_v] = self._check_q(ddq)
+        v[self._pin_v] = self.check_q(dq)
+        a[self._pin_v] = self.check_q(ddq)
         return self.from_pin_v(pin.rnea(self.model, d, self.to_pin_q(q), v, a)).copy()
 
 
