@@ -98,7 +98,7 @@ class _State:
     fault: str | None = None
     last_trip: str | None = None
     message: str | None = None
-    prompts: PromptSet = field(default_factory=PromptSet)
+    prompts: PromptSet | None = None
     perception: PerceptionResult | None = None
     last_rgb_id: int = 0
     last_frame_t: float = 0.0
@@ -397,7 +397,7 @@ class ControlLoop:
             raise UserError(f"cannot start: {why}")
         if self.policy is None:
             raise UserError("cannot start: no policy checkpoint is loaded")
-        missing = [obj for obj in OBJECTS if not s.prompts.has_positive(obj)]
+        missing = list(s.prompts.missing()) if s.prompts is not None else list(OBJECTS)
         if missing:
             raise UserError(f"cannot start: click the {' and the '.join(missing)} on the camera image first")
         if not self.safety.check_start_pose(state.q, self.home).ok:
@@ -454,7 +454,7 @@ class ControlLoop:
         for key, value in intent.meta.items():
             if hasattr(meta, key):
                 setattr(meta, key, value)
-        meta.prompts = self.s.prompts.to_json()
+        meta.prompts = self.s.prompts.to_json() if self.s.prompts is not None else {}
         folder = "demos" if kind == "demo" else f"trials/{intent.meta.get('participant', 'adhoc')}"
         if kind == "trial":
             meta.source = "policy"
@@ -529,7 +529,8 @@ class ControlLoop:
                 frame_index=p.frame_index if p else -1, rgb=state.rgb,
                 masks=p.masks if p else None, depth=p.depth if p else None,
                 latency_ms=p.latency_ms if p else 0.0, error=p.error if p else None,
+                depth_m=getattr(state.truth, "depth_m", None),
             ),
-            prompts=s.prompts.to_json(),
+            prompts=s.prompts.to_json() if s.prompts is not None else {},
             message=s.message,
         )

@@ -59,6 +59,7 @@ class PerceptionView:
     depth: np.ndarray | None  # (H, W) float32 in [0, 1]
     latency_ms: float
     error: str | None
+    depth_m: np.ndarray | None = None  # (H, W) metric depth when the backend knows it (sim), else None
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,257 @@
+"""``dressing-console serve``: choose the backends, wire loop and UI, serve until Ctrl-C.
+
+This is the one place that knows which robot, segmenter, depth and policy backends exist. The
+``ConsoleApp`` factory is also what the integration and browser tests start (port 0, no
+environment map), so they exercise exactly the code users run.
+"""
+
+from __future__ import annotations
+
+import hmac
+import ipaddress
+import os
+import socket
+import threading
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from console.config import ConsoleConfig, load_config
+from console.control import intents as I
+from console.control.loop import ControlLoop
+from console.control.recorder import Recorder
+from console.control.roles import Roles
+from console.control.safety import SafetySupervisor
+from console.errors import UserError
+from console.perception.pipeline import PerceptionPipeline
+from console.perception.prompts import PromptSet
+from console.robot.ik import DualArmIK
+from console.robot.model import RobotModel
+from console.robot.teleop import TeleopMapper
+
+
+@dataclass(frozen=True)
+class AppOptions:
+    """Everything ``serve`` can be told; the CLI fills it from its arguments."""
+
+    host: str = "127.0.0.1"
+    port: int = 8080
+    urdf: str | None = None
+    robot: str = "sim"
+    data: Path = Path("sessions")
+    policy: str | None = "shipped"
+    segmenter: str = "builtin"
+    depth: str = "sim"
+    sam2_model: str = "facebook/sam2.1-hiera-tiny"
+    dam_model: str = "depth-anything/Depth-Anything-V2-Small-hf"
+    camera: str | None = None
+    passcode: str | None = None
+    config: ConsoleConfig = field(default_factory=ConsoleConfig)
+    environment_map: bool = True
+    start_loop: bool = True
+
+
+def is_local(host: str) -> bool:
+    if host in ("localhost", ""):
+        return host == "localhost"
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def check_passcode(given: str, expected: str) -> bool:
+    """Constant-time comparison, so response timing reveals nothing about the passcode."""
+    return hmac.compare_digest(given.encode(), expected.encode())
+
+
+def check_port_free(host: str, port: int) -> None:
+    if port == 0:
+        return
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind((host, port))
+        except OSError as err:
+            raise UserError(f"port {port} on {host} is not available ({err.strerror}); choose another with --port") from None
+
+
+def build_robot(options: AppOptions, model: RobotModel, camera_size: tuple[int, int]):
+    if options.robot != "sim":
+        raise UserError(f"unknown robot backend {options.robot!r}: only 'sim' is available here")
+    from console.sim.robot import SimRobot
+    from console.sim.scene import SceneCondition
+    from console.sim.world import DressingWorld
+
+    world = DressingWorld(model, SceneCondition(), seed=0)
+    return SimRobot(model, world=world, camera_size=camera_size)
+
+
+def build_pipeline(options: AppOptions) -> PerceptionPipeline:
+    from console.perception.depth import make_depth
+    from console.perception.segmenter import make_segmenter
+
+    seg_options = {"sam2": {"model": options.sam2_model}}.get(options.segmenter, {})
+    depth_options = {"dam": {"model": options.dam_model}}.get(options.depth, {})
+    return PerceptionPipeline(make_segmenter(options.segmenter, **seg_options),
+                              make_depth(options.depth, **depth_options))
+
+
+def load_policy(name: str | None):
+    """A PolicyRunner for the checkpoint, or None (with the reason) when there is none to load."""
+    if name is None:
+        return None, "no policy selected"
+    from console.policy.checkpoint import load_checkpoint, resolve_checkpoint
+    from console.policy.runner import PolicyRunner
+
+    path = resolve_checkpoint(name)
+    if name == "shipped" and not path.exists():
+        return None, "no shipped checkpoint in this build"
+    runner = PolicyRunner(load_checkpoint(path))
+    runner.name = path.name
+    return runner, f"policy {path.name}"
+
+
+class ConsoleApp:
+    """The running console: model, robot, loop, perception, policy, study store and the web UI."""
+
+    def __init__(self, options: AppOptions):
+        self.options = options
+        self.config = options.config
+        if not options.environment_map:
+            self.config = replace(self.config, ui=replace(self.config.ui, environment_map=False))
+        passcode = options.passcode or os.environ.get("CONSOLE_PASSCODE")
+        if not is_local(options.host) and not passcode:
+            raise UserError(f"--host {options.host} exposes the robot to the network: set --passcode "
+                            "(or CONSOLE_PASSCODE) so every browser must enter it")
+        self.passcode = passcode if not is_local(options.host) or passcode else None
+        check_port_free(options.host, options.port)
+        self.data_root = Path(options.data)
+        self.model = RobotModel.load(options.urdf)
+        w = self.config.camera.width
+        self.camera_size = (w, w * 3 // 4)
+        self.robot = build_robot(options, self.model, self.camera_size)
+        self.pipeline = build_pipeline(options)
+        self.policy, self.policy_note = load_policy(options.policy)
+        self.roles = Roles()
+        dt = 1.0 / self.config.loop.rate_hz
+        self.safety = SafetySupervisor(self.model, self.config.safety, dt)
+        self.teleop = TeleopMapper(self.model, DualArmIK(self.model))
+        self.recorder = Recorder(self.data_root, list(self.model.joint_names))
+        self.loop = ControlLoop(self.robot, self.model, self.safety, self.teleop, self.roles, self.recorder,
+                                pipeline=self.pipeline, policy=self.policy, config=self.config.loop)
+        self._prompts = PromptSet((self.camera_size[1], self.camera_size[0]))
+        self._prompts_lock = threading.Lock()
+        self.server = None
+        self.ui = None
+        self.started = time.time()
+
+    # ---- what panels may use --------------------------------------------------------------------
+
+    def current_prompts(self) -> PromptSet:
+        with self._prompts_lock:
+            return self._prompts
+
+    def set_prompts(self, client, client_id: int | None, prompts: PromptSet) -> bool:
+        with self._prompts_lock:
+            ok = self.ui.ctx.post(client, I.SetPrompts(client_id, prompts)) if self.ui else \
+                self.loop.post(I.SetPrompts(client_id, prompts)).ok
+            if ok:
+                self._prompts = prompts
+            return ok
+
+    def facts(self) -> dict[str, str]:
+        import viser
+
+        import console
+
+        return {
+            "robot": f"{self.options.robot} ({self.model.urdf_path.name}, {self.model.n} joints)",
+            "segmenter": self.options.segmenter, "depth": self.options.depth,
+            "policy": self.policy_note, "camera": f"{self.camera_size[0]}x{self.camera_size[1]} px",
+            "data folder": str(self.data_root.resolve()),
+            "versions": f"console {console.__version__}, viser {viser.__version__}",
+        }
+
+    def extra_panels(self) -> list:
+        return []
+
+    def scene_view(self, server):
+        return None
+
+    def trial_banner(self) -> str | None:
+        return None
+
+    def keypoints_3d(self, snap) -> tuple[np.ndarray, np.ndarray] | None:
+        """Keypoints lifted into the world along their camera rays, at the metric depth of the pixel."""
+        a, p = snap.autonomy, snap.perception
+        if a.keypoints_now is None or p.depth_m is None:
+            return None
+        h, w = p.depth_m.shape
+        K = self.model.camera_intrinsics(w, h)
+        T = self.model.camera_pose(snap.q)
+
+        def lift(kp: np.ndarray) -> np.ndarray:
+            xy = kp.reshape(-1, 3)[:, :2] * [w - 1, h - 1]
+            cols = np.clip(np.round(xy[:, 0]).astype(int), 0, w - 1)
+            rows = np.clip(np.round(xy[:, 1]).astype(int), 0, h - 1)
+            z = p.depth_m[rows, cols]
+            keep = z > 0
+            rays = np.stack([(xy[:, 0] - K[0, 2]) / K[0, 0], (xy[:, 1] - K[1, 2]) / K[1, 1], np.ones(len(xy))], 1)
+            pts = rays[keep] * z[keep, None]
+            return pts @ T[:3, :3].T + T[:3, 3]
+
+        return lift(a.keypoints_now), lift(a.keypoints_next)
+
+    # ---- lifecycle ------------------------------------------------------------------------------
+
+    def serve(self) -> None:
+        """Start the web server and, unless told otherwise, the control loop."""
+        import viser
+
+        from console.ui.app import ConsoleUI
+
+        try:
+            self.server = viser.ViserServer(host=self.options.host, port=self.options.port, verbose=False)
+        except OSError as err:
+            raise UserError(f"cannot serve on {self.options.host}:{self.options.port}: {err.strerror}") from None
+        self.ui = ConsoleUI(self.server, self, (self.camera_size[1], self.camera_size[0]))
+        if self.options.start_loop:
+            self.loop.start()
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    def close(self) -> None:
+        self.loop.stop()
+        if self.ui is not None:
+            self.ui.stop()
+        if self.server is not None:
+            self.server.stop()
+        self.robot.close()
+
+
+def options_from_args(args) -> AppOptions:
+    return AppOptions(host=args.host, port=args.port, urdf=args.urdf, robot=args.robot, data=Path(args.data),
+                      policy=args.policy, segmenter=args.segmenter, depth=args.depth, sam2_model=args.sam2_model,
+                      dam_model=args.dam_model, camera=args.camera, passcode=args.passcode,
+                      config=load_config(args.config))
+
+
+def run_cli(args) -> int:
+    app = ConsoleApp(options_from_args(args))
+    app.serve()
+    print(f"Dressing console on http://{args.host}:{app.port}  ({app.policy_note}; Ctrl-C to quit)", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        print("stopping: robot holds", flush=True)
+    finally:
+        app.loop.post(I.Stop(None, "console shutting down"))
+        time.sleep(0.1)
+        app.close()
+    return 0

@@ -1,0 +1,123 @@
+"""Real-browser fixtures: one Debian Chromium per session (Playwright), a fresh console per test.
+
+Recipe from notes/e2e.md: llvmpipe WebGL flags, no environment map in test builds, readiness in
+four steps, assertions made on the server side (the loop's snapshots and tick log), never sleeps.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = os.environ.get("E2E_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
+BASE = ["--headless", "--no-sandbox", "--disable-quic", "--no-first-run", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync", "--disable-dev-shm-usage"]
+GL = {"llvmpipe": ["--use-gl=angle", "--use-angle=gl-egl", "--ignore-gpu-blocklist"],
+      "swiftshader": ["--disable-gpu"]}
+RAF_PROBE = "window.__f=[];const k=t=>{__f.push(t);requestAnimationFrame(k)};requestAnimationFrame(k);"
+CANVAS_OPAQUE = """() => { const cs=[...document.querySelectorAll('canvas')]; if(!cs.length) return false;
+  const c=cs.reduce((a,b)=>a.width*a.height>=b.width*b.height?a:b); const o=getComputedStyle(c).opacity;
+  return o===''||o==='1'; }"""
+FRAMES_SMOOTH = """() => { const f=window.__f||[]; if(f.length<22) return false; const g=f.slice(-21);
+  for(let i=1;i<g.length;i++){ if(g[i]-g[i-1]>250) return false; } return true; }"""
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    rep = outcome.get_result()
+    setattr(item, f"rep_{rep.when}", rep)
+
+
+@pytest.fixture(scope="session")
+def browser():
+    if not Path(CHROMIUM).exists():
+        if os.environ.get("CI"):
+            pytest.fail(f"Chromium not found at {CHROMIUM}: run `make test` (it installs Debian's chromium)")
+        pytest.skip("Chromium not installed")
+    from playwright.sync_api import sync_playwright
+
+    pw = sync_playwright().start()
+    args = BASE + GL[os.environ.get("E2E_GL", "llvmpipe")]
+    b = pw.chromium.launch(executable_path=CHROMIUM, args=args, timeout=60_000)
+    yield b
+    b.close()
+    pw.stop()
+
+
+@pytest.fixture
+def console_factory(tmp_path):
+    """Start consoles on free ports with the sim robot; all are closed after the test."""
+    from console.app import AppOptions, ConsoleApp
+
+    apps = []
+
+    def start(**overrides):
+        opts = dict(host="127.0.0.1", port=0, data=tmp_path / "sessions", policy=None, environment_map=False)
+        opts.update(overrides)
+        app = ConsoleApp(AppOptions(**opts))
+        app.serve()
+        apps.append(app)
+        return app
+
+    yield start
+    for app in apps:
+        app.close()
+
+
+@pytest.fixture
+def open_page(browser, request):
+    """Open the console in a fresh browser context and wait until it is really ready."""
+    contexts = []
+
+    def open_(app, wait_button: str = "STOP", smooth: bool = True):
+        ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+        ctx.add_init_script(RAF_PROBE)
+        contexts.append(ctx)
+        page = ctx.new_page()
+        page.set_default_timeout(20_000)
+        page.console_log = []
+        page.on("console", lambda m: page.console_log.append(m.text))
+        page.on("pageerror", lambda e: page.console_log.append(f"pageerror: {e}"))
+        before = set(app.server.get_clients())
+        page.goto(f"http://127.0.0.1:{app.port}")
+        page.get_by_role("button", name=wait_button).first.wait_for(state="visible", timeout=90_000)
+        deadline = time.monotonic() + 90
+        while not (set(app.server.get_clients()) - before):
+            assert time.monotonic() < deadline, "the server never registered the browser"
+            time.sleep(0.05)
+        page.client_id = max(set(app.server.get_clients()) - before)
+        if smooth:
+            page.wait_for_function(CANVAS_OPAQUE, timeout=90_000, polling=100)
+            page.wait_for_function(FRAMES_SMOOTH, timeout=90_000, polling=100)
+        return page
+
+    yield open_
+    failed = any(getattr(request.node, f"rep_{w}", None) and getattr(request.node, f"rep_{w}").failed
+                 for w in ("setup", "call"))
+    out = Path(os.environ.get("E2E_ARTIFACTS", "e2e-artifacts"))
+    for i, ctx in enumerate(contexts):
+        if failed:
+            out.mkdir(parents=True, exist_ok=True)
+            for j, page in enumerate(ctx.pages):
+                try:
+                    page.screenshot(path=str(out / f"{request.node.name}-{i}-{j}.png"), timeout=10_000)
+                except Exception as err:  # a stalled page must not hide the real failure
+                    print(f"screenshot failed: {err}")
+                (out / f"{request.node.name}-{i}-{j}.log").write_text("\n".join(getattr(page, "console_log", [])))
+        ctx.close()
+
+
+def wait_for(predicate, timeout: float = 10.0, interval: float = 0.02):
+    """Poll a server-side condition (tests assert on the server, never on sleeps)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(interval)
+    raise AssertionError("condition not met within timeout")
