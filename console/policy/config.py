@@ -1,0 +1,73 @@
+"""The policy's architecture configuration (no torch import, so the console can read it cheaply)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+CROP = 3  # pixels lost per side by the encoders' three 3x3 valid convolutions
+
+VARIANTS = ("full", "no_dam", "no_sknet", "no_hlstm", "no_sam_dam")
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """Architecture and input preparation; the defaults are the paper's network at 64 px.
+
+    Variants: ``full``; ``no_dam`` (binary masks in, z = attention-weighted mask); ``no_sknet`` (raw
+    torque and tactile into the LSTMs); ``no_hlstm`` (one LSTM over all inputs, ``flat_hidden`` wide);
+    ``no_sam_dam`` (RGB in place of masked depth: one 3-channel encoder, no objects, z = 0).
+    """
+
+    variant: str = "full"
+    image_size: int = 64  # side of the square network input, px (camera images are resized to it)
+    objects: int = 2  # sock, foot (console.robot.state.OBJECTS order)
+    keypoints: int = 5  # k per object
+    channels: tuple[int, int] = (16, 32)  # hidden channels of the encoder stacks (decoders mirror them)
+    joint_dim: int = 14
+    torque_dim: int = 14
+    torque_groups: int = 2  # SK views the torque vector as arms x joints
+    tactile_dim: int = 2  # left and right thumb
+    hidden: int = 50  # each bottom LSTM
+    union_hidden: int = 20
+    flat_hidden: int = 50  # the single LSTM of no_hlstm
+    sk_mid: int = 8
+    sk_kernels: tuple[int, ...] = (3, 5)
+    temperature: float = 1e-4
+    heatmap_sigma2: float = 0.1
+    blur_sigma_px: float = 0.0  # Gaussian blur of masked depth at camera resolution before resizing
+
+    def __post_init__(self):
+        if self.variant not in VARIANTS:
+            raise ValueError(f"unknown variant {self.variant!r}; choose one of {', '.join(VARIANTS)}")
+        if self.image_size < 2 * CROP + 2:
+            raise ValueError(f"image_size {self.image_size} is too small (needs > {2 * CROP + 1})")
+
+    @property
+    def num_objects(self) -> int:
+        """Encoders (objects attended to): 1 for no_sam_dam."""
+        return 1 if self.variant == "no_sam_dam" else self.objects
+
+    @property
+    def image_channels(self) -> int:
+        return 3 if self.variant == "no_sam_dam" else 1
+
+    @property
+    def map_size(self) -> int:
+        return self.image_size - 2 * CROP
+
+    @property
+    def keypoint_dim(self) -> int:
+        """Length of the flattened keypoint vector: objects x k x (x, y, z)."""
+        return self.num_objects * self.keypoints * 3
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> PolicyConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise ValueError(f"unknown config keys {sorted(unknown)}")
+        tuples = {"channels", "sk_kernels"}
+        return cls(**{k: tuple(v) if k in tuples else v for k, v in d.items()})

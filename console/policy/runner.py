@@ -1,0 +1,117 @@
+"""Step-by-step inference for the control loop: one call per 20 Hz tick, LSTM state carried.
+
+Called from the control thread only. torch is imported when a runner is built, not when this module
+is imported, so the console can name these types cheaply.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from console.policy.checkpoint import Checkpoint
+from console.policy.data import prepare_images
+
+
+@dataclass(frozen=True)
+class PolicyObservation:
+    """What the policy reads at one tick (camera resolution H x W; OBJECTS order sock, foot)."""
+
+    masked_depth: np.ndarray  # (2, H, W) float32 in [0, 1], 0 (or NaN) outside the mask
+    masks: np.ndarray  # (2, H, W) bool
+    rgb: np.ndarray  # (H, W, 3) uint8
+    q_arm: np.ndarray  # (14,) rad, ARM_JOINTS order
+    tau_arm: np.ndarray  # (14,) Nm
+    tactile: np.ndarray  # (2,) N, left and right thumb
+
+
+@dataclass(frozen=True)
+class PolicyOutput:
+    """The next arm target and what the policy attends to, for the loop and the display."""
+
+    q_arm_next: np.ndarray  # (14,) rad, denormalised, inside the training range
+    keypoints_now: np.ndarray  # (O, k, 3): x, y in [0, 1] image coordinates (x right, y down), z masked depth
+    keypoints_next: np.ndarray  # (O, k, 3) predicted for the next tick; O = 2 (1 for no_sam_dam)
+    tick: int  # steps since reset, 0-based
+    latency_ms: float  # wall time of this step (preparation + network)
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    """Online options. Warm-up: for tick < start the target is the measured angle (the state settles);
+    from ``start`` to ``end`` the target is (1 - r) * prediction + r * measured with
+    r = r0 - dr * (tick - start); afterwards the prediction alone. ``input_mix`` a: vector inputs are
+    a * sensor + (1 - a) * previous prediction (1 = sensors only).
+    """
+
+    warmup: bool = True
+    warmup_start: int = 6
+    warmup_end: int = 14
+    warmup_r0: float = 0.8
+    warmup_dr: float = 0.08
+    input_mix: float = 1.0
+    threads: int | None = None  # torch.set_num_threads for the process when given (the model is tuned for 1)
+
+
+class PolicyRunner:
+    """Wraps a checkpoint for online use: ``reset()`` at episode start, then ``step(obs)`` each tick."""
+
+    def __init__(self, checkpoint: Checkpoint, config: RunnerConfig | None = None):
+        import torch
+
+        self._torch = torch
+        if config is not None and config.threads:
+            torch.set_num_threads(config.threads)
+        self.checkpoint = checkpoint
+        self.config = config or RunnerConfig()
+        self.model = checkpoint.build_model()
+        self.norm = checkpoint.normalizer
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero LSTM state; the next step is tick 0."""
+        self._state = None
+        self._tick = 0
+        self._prev: dict[str, np.ndarray] | None = None
+
+    def blend_ratio(self, tick: int) -> float:
+        """Weight r of the measured angle in the commanded target at ``tick`` (0 = prediction only)."""
+        c = self.config
+        if not c.warmup or tick > c.warmup_end:
+            return 0.0
+        if tick < c.warmup_start:
+            return 1.0
+        return float(min(max(c.warmup_r0 - c.warmup_dr * (tick - c.warmup_start), 0.0), 1.0))
+
+    def step(self, obs: PolicyObservation) -> PolicyOutput:
+        t0 = time.perf_counter()
+        torch = self._torch
+        cfg = self.checkpoint.config
+        images = prepare_images(cfg, obs.masked_depth[None], obs.masks[None], obs.rgb[None])
+        raw = {"angle": obs.q_arm, "torque": obs.tau_arm, "tactile": obs.tactile}
+        vec = {n: np.clip(self.norm.normalize(n, np.asarray(v, np.float32).reshape(-1)), 0.0, 1.0)
+               for n, v in raw.items()}
+        a = self.config.input_mix
+        if self._prev is not None and a < 1.0:
+            vec = {n: a * v + (1.0 - a) * self._prev[n] for n, v in vec.items()}
+        from console.policy.model import StepInput
+
+        with torch.inference_mode():
+            x = StepInput(torch.from_numpy(images), *(torch.from_numpy(vec[n][None]) for n in
+                                                      ("angle", "torque", "tactile")))
+            out = self.model.step(x, self._state, decode_images=False)
+        self._state = out.state
+        pred = {n: getattr(out, n)[0].numpy() for n in ("angle", "torque", "tactile")}
+        self._prev = {n: np.clip(v, 0.0, 1.0) for n, v in pred.items()}
+        q_next = self.norm.denormalize("angle", self._prev["angle"])
+        r = self.blend_ratio(self._tick)
+        if r > 0:
+            q_next = ((1.0 - r) * q_next + r * np.asarray(obs.q_arm, np.float32)).astype(np.float32)
+        kp_now = out.enc_pts[0].numpy().copy()
+        kp_next = out.dec_pts[0].numpy().copy()
+        kp_next[..., :2] = np.clip(kp_next[..., :2], 0.0, 1.0)
+        tick = self._tick
+        self._tick += 1
+        return PolicyOutput(q_next, kp_now, kp_next, tick, (time.perf_counter() - t0) * 1000.0)

@@ -1,0 +1,312 @@
+"""Training: teacher forcing with truncated back-propagation through time, the paper's loss weights,
+Adam, input noise, best held-out checkpoint, resumable.
+
+Memory and time on a CPU: full BPTT over 210 steps keeps every step's conv activations (about 10 MB
+per sample-step at 64 px), so batch 12 x 210 would need ~25 GB. We cut each sequence into windows of
+``window`` steps; the LSTM state is carried across windows and detached, so memory is bounded by one
+window (batch x window sample-steps) and each window is one Adam step (more updates per epoch).
+"""
+
+from __future__ import annotations
+
+import math
+import resource
+import sys
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from console.errors import UserError
+from console.policy.checkpoint import Checkpoint, atomic_torch_save, save_checkpoint
+from console.policy.config import PolicyConfig
+from console.policy.data import VECTORS, Normalizer, PolicyDataset, held_out_split, load_demos
+from console.policy.model import PolicyModel, StepInput, count_parameters, detach_state
+
+TERMS = ("image", "angle", "torque", "tactile", "keypoint")
+
+
+@dataclass(frozen=True)
+class LossWeights:
+    """The paper's weights of the MSE terms."""
+
+    image: float = 0.1
+    angle: float = 1.5
+    torque: float = 1.0
+    tactile: float = 0.2
+    keypoint: float = 0.1
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    epochs: int = 10_000
+    batch_size: int = 5  # episodes per batch
+    window: int = 0  # truncated-BPTT window in steps; 0 = the whole sequence
+    lr: float = 1e-3
+    eps: float = 1e-7
+    weights: LossWeights = field(default_factory=LossWeights)
+    keypoint_warmup_epochs: int = 1000  # S-curve of the keypoint weight, counted in epochs; 0 = none
+    vector_noise: float = 0.1  # std of Gaussian noise on normalised vector inputs (targets stay clean)
+    image_noise: float = 0.02
+    held_out: int = 2  # episodes kept out for checkpoint selection
+    clip_grad: float = 1.0  # max gradient norm; 0 = none
+    threads: int = 2
+    seed: int = 0
+    resume_every_s: float = 20.0  # how often <out>.resume is rewritten (and after the last epoch)
+
+
+PRESETS: dict[str, tuple[PolicyConfig, TrainConfig]] = {
+    # The paper's network and schedule (10,000 epochs; full BPTT fits a GPU, not this CPU).
+    "paper": (PolicyConfig(), TrainConfig()),
+    # Measured to fit 2 CPU cores, 30 min, < 6 GB on 12 demos x 210 steps (see the report in README).
+    "default": (PolicyConfig(image_size=32, channels=(8, 16)),
+                TrainConfig(epochs=200, batch_size=5, window=30, keypoint_warmup_epochs=20)),
+    # Seconds, for tests and smoke runs.
+    "tiny": (PolicyConfig(image_size=16, keypoints=3, channels=(4, 8), hidden=16, union_hidden=8, flat_hidden=16),
+             TrainConfig(epochs=3, batch_size=2, window=10, keypoint_warmup_epochs=1, held_out=1)),
+}
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    checkpoint: Path
+    best_epoch: int
+    best_loss: float  # held-out (or training, when nothing is held out) weighted loss at full keypoint weight
+    epochs_run: int  # in this call (a resumed run counts only its new epochs)
+    wall_s: float
+    peak_rss_mb: float  # this process's peak resident memory so far
+    history: list = field(default_factory=list)  # per epoch: {"epoch", "train": {...}, "held_out": {...}}
+
+
+def keypoint_warmup(epoch: float, decay_end: int) -> float:
+    """S-curve s - sin(2 pi s) / (2 pi), s = epoch / decay_end clipped to [0, 1]; 1 when decay_end is 0."""
+    if decay_end <= 0:
+        return 1.0
+    s = min(max(epoch / decay_end, 0.0), 1.0)
+    return s - math.sin(2 * math.pi * s) / (2 * math.pi)
+
+
+def to_tensors(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+    return {k: torch.from_numpy(np.ascontiguousarray(v, np.float32)) for k, v in arrays.items()}
+
+
+def rollout(model: PolicyModel, inputs: dict, t0: int, t1: int, state):
+    """Steps t0 .. t1-1 on ``inputs`` (name -> (B, T, ...)); returns stacked predictions (B, t1 - t0, ...),
+    the encoder keypoints of steps t0 .. t1 (B, t1 - t0 + 1, O, k, 3) and the state after step t1 - 1.
+    """
+    outs = []
+    for t in range(t0, t1):
+        out = model.step(StepInput(*(inputs[n][:, t] for n in ("images", *VECTORS))), state)
+        state = out.state
+        outs.append(out)
+    last_pts = model.encode(inputs["images"][:, t1], with_features=False)[0]
+    pred = {n: torch.stack([getattr(o, n) for o in outs], 1) for n in ("images", *VECTORS, "dec_pts")}
+    enc = torch.stack([o.enc_pts for o in outs] + [last_pts], 1)
+    return pred, enc, state
+
+
+def loss_terms(pred: dict, enc: torch.Tensor, targets: dict, detach_target: bool = False) -> dict:
+    """MSE per term: prediction at t vs target at t + 1; keypoints dec[t] vs enc[t + 1].
+
+    pred: name -> (B, W, ...) made at steps t0..t1-1; targets: name -> (B, W, ...) clean values at
+    t0+1..t1; enc (B, W + 1, O, k, 3) encoder keypoints at t0..t1.
+    """
+    nxt = enc[:, 1:].detach() if detach_target else enc[:, 1:]
+    terms = {"image": torch.mean((pred["images"] - targets["images"]) ** 2)}
+    terms.update({n: torch.mean((pred[n] - targets[n]) ** 2) for n in VECTORS})
+    terms["keypoint"] = torch.mean((pred["dec_pts"] - nxt) ** 2)
+    return terms
+
+
+def weighted(terms: dict, w: LossWeights, keypoint_scale: float) -> torch.Tensor:
+    return (w.image * terms["image"] + w.angle * terms["angle"] + w.torque * terms["torque"]
+            + w.tactile * terms["tactile"] + keypoint_scale * w.keypoint * terms["keypoint"])
+
+
+def window_loss(model: PolicyModel, inputs: dict, clean: dict, t0: int, t1: int, state, weights: LossWeights,
+                keypoint_scale: float):
+    """Loss of one window: steps t0 .. t1-1 on (noisy) ``inputs`` against ``clean`` targets t0+1 .. t1.
+
+    Returns (weighted loss, terms, state after step t1 - 1).
+    """
+    pred, enc, state = rollout(model, inputs, t0, t1, state)
+    terms = loss_terms(pred, enc, {k: v[:, t0 + 1 : t1 + 1] for k, v in clean.items()})
+    return weighted(terms, weights, keypoint_scale), terms, state
+
+
+def window_bounds(steps: int, window: int, offset: int) -> list[tuple[int, int]]:
+    """Windows (t0, t1) covering predictions 0 .. steps-2; the first ends at ``offset`` (varies per epoch)."""
+    last = steps - 1
+    if window <= 0 or window >= last:
+        return [(0, last)]
+    cuts = [0, *range(offset, last, window), last]
+    cuts = sorted(set(cuts))
+    return list(zip(cuts[:-1], cuts[1:], strict=True))
+
+
+def noisy(inputs: dict, cfg: TrainConfig, gen: torch.Generator) -> dict:
+    out = {}
+    for name, x in inputs.items():
+        std = cfg.image_noise if name == "images" else cfg.vector_noise
+        out[name] = x + std * torch.randn(x.shape, generator=gen) if std > 0 else x
+    return out
+
+
+@torch.no_grad()
+def evaluate(model: PolicyModel, data: dict, cfg: TrainConfig) -> dict:
+    """Clean teacher-forced loss over whole sequences (full keypoint weight), per term and total."""
+    model.eval()
+    steps = data["images"].shape[1]
+    total, terms, _ = window_loss(model, data, data, 0, steps - 1, None, cfg.weights, 1.0)
+    result = {k: float(v) for k, v in terms.items()}
+    result["total"] = float(total)
+    model.train()
+    return result
+
+
+def resume_path(out: Path) -> Path:
+    return out.with_name(out.name + ".resume")
+
+
+def peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_config: TrainConfig | None = None,
+          resume: bool = False, progress: bool = True, preset: str = "") -> TrainResult:
+    """Train on ``dataset`` and keep the best held-out model at ``out``.
+
+    ``<out>.resume`` holds the latest weights, optimizer, RNG and epoch (atomically rewritten every
+    ``resume_every_s`` and after the last epoch); ``resume=True`` continues from it, also to extend a
+    finished run with more epochs.
+    """
+    tc = train_config or TrainConfig()
+    out = Path(out)
+    torch.set_num_threads(max(1, tc.threads))
+    torch.manual_seed(tc.seed)
+    train_idx, held_idx = held_out_split(dataset, tc.held_out, tc.seed)
+    train_set = dataset.subset(train_idx)
+    norm = Normalizer.fit({n: getattr(train_set, n) for n in VECTORS})
+    train_data = to_tensors(train_set.normalized(norm))
+    held_data = to_tensors(dataset.subset(held_idx).normalized(norm)) if held_idx else None
+    model = PolicyModel(config)
+    opt = torch.optim.Adam(model.parameters(), lr=tc.lr, eps=tc.eps)
+    rng = np.random.default_rng(tc.seed)
+    gen = torch.Generator().manual_seed(tc.seed)
+    start, best_loss, best_epoch, history = 0, math.inf, -1, []
+    rpath = resume_path(out)
+    identity = {"config": config.to_dict(), "train_config": asdict(tc), "episodes": list(dataset.names),
+                "steps": dataset.num_steps}
+    if resume:
+        if not rpath.is_file():
+            raise UserError(f"nothing to resume: {rpath} does not exist")
+        try:
+            st = torch.load(rpath, map_location="cpu", weights_only=True)
+        except Exception as err:
+            raise UserError(f"{rpath} is not a readable resume state: {type(err).__name__}") from None
+        mine, theirs = _resume_identity(identity), _resume_identity(st["identity"])
+        mismatch = [k for k in mine if theirs.get(k) != mine[k]]
+        if mismatch:
+            raise UserError(f"cannot resume from {rpath}: its {', '.join(mismatch)} differ from this run")
+        model.load_state_dict(st["model"])
+        opt.load_state_dict(st["optimizer"])
+        rng.bit_generator.state = st["numpy_rng"]
+        gen.set_state(st["torch_rng"])
+        start, best_loss, best_epoch, history = st["epoch"], st["best_loss"], st["best_epoch"], st["history"]
+    summary = dataset.summary()
+    summary.update(train_episodes=[dataset.names[i] for i in train_idx] if dataset.names else train_idx,
+                   held_out_episodes=[dataset.names[i] for i in held_idx] if dataset.names else held_idx)
+
+    t_start = last_resume_save = time.perf_counter()
+    n, steps = len(train_idx), dataset.num_steps
+    bar = _progress(start, tc.epochs, progress)
+    model.train()
+    for epoch in range(start, tc.epochs):
+        kp_scale = keypoint_warmup(epoch, tc.keypoint_warmup_epochs)
+        sums = dict.fromkeys((*TERMS, "total"), 0.0)
+        count = 0
+        order = torch.from_numpy(rng.permutation(n))
+        for b0 in range(0, n, tc.batch_size):
+            idx = order[b0 : b0 + tc.batch_size]
+            clean = {k: v[idx] for k, v in train_data.items()}
+            inputs = noisy(clean, tc, gen)
+            state = None
+            for t0, t1 in window_bounds(steps, tc.window, int(rng.integers(1, max(tc.window, 1) + 1))):
+                loss, terms, state = window_loss(model, inputs, clean, t0, t1, state, tc.weights, kp_scale)
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                if tc.clip_grad > 0:
+                    torch.nn.utils.clip_grad_norm_(model.parameters(), tc.clip_grad)
+                opt.step()
+                state = detach_state(state)
+                for k, v in terms.items():
+                    sums[k] += v.item()
+                sums["total"] += loss.item()
+                count += 1
+        train_terms = {k: v / count for k, v in sums.items()}
+        held = evaluate(model, held_data, tc) if held_data is not None else None
+        score = held["total"] if held else evaluate(model, train_data, tc)["total"]
+        history.append({"epoch": epoch + 1, "train": train_terms, "held_out": held})
+        if score < best_loss:
+            best_loss, best_epoch = score, epoch + 1
+            save_checkpoint(out, Checkpoint(config, norm, model.state_dict(), summary, {
+                "preset": preset, "train_config": asdict(tc), "epoch": epoch + 1, "epochs": tc.epochs,
+                "held_out_loss": best_loss, "held_out_terms": held, "parameters": count_parameters(model)}))
+        if epoch + 1 == tc.epochs or time.perf_counter() - last_resume_save >= tc.resume_every_s:
+            last_resume_save = time.perf_counter()
+            atomic_torch_save({"identity": identity, "model": model.state_dict(), "optimizer": opt.state_dict(),
+                               "numpy_rng": rng.bit_generator.state, "torch_rng": gen.get_state(),
+                               "epoch": epoch + 1, "best_loss": best_loss, "best_epoch": best_epoch,
+                               "history": history}, rpath)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix({**{k[:4]: f"{train_terms[k]:.4f}" for k in TERMS},
+                             "held": f"{score:.4f}", "best": best_epoch})
+    if bar is not None:
+        bar.close()
+    return TrainResult(out, best_epoch, best_loss, tc.epochs - start, time.perf_counter() - t_start,
+                       peak_rss_mb(), history)
+
+
+def _resume_identity(identity: dict) -> dict:
+    """What must match to resume: everything but the number of epochs (a run may be extended)."""
+    tc = {k: v for k, v in identity["train_config"].items() if k != "epochs"}
+    return {**identity, "train_config": tc}
+
+
+def _progress(start: int, total: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=start, unit="epoch", file=sys.stderr, dynamic_ncols=True)
+
+
+def preset_configs(preset: str, variant: str = "full", epochs: int | None = None,
+                   seed: int = 0) -> tuple[PolicyConfig, TrainConfig]:
+    if preset not in PRESETS:
+        raise UserError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+    cfg, tc = PRESETS[preset]
+    cfg = replace(cfg, variant=variant)
+    if epochs is not None:
+        if epochs < 1:
+            raise UserError(f"--epochs must be at least 1, got {epochs}")
+        tc = replace(tc, epochs=epochs)
+    return cfg, replace(tc, seed=seed)
+
+
+def run_cli(args) -> int:
+    """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]``."""
+    cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed)
+    dataset = load_demos(args.demos, cfg)
+    print(f"training {args.preset}/{cfg.variant} on {dataset.num_episodes} episodes x {dataset.num_steps} steps, "
+          f"{tc.epochs} epochs, window {tc.window or dataset.num_steps}, batch {tc.batch_size}", file=sys.stderr)
+    if dataset.skipped:
+        print(f"skipped {len(dataset.skipped)} unfinished or corrupted episode(s): {', '.join(dataset.skipped)}",
+              file=sys.stderr)
+    res = train(cfg, dataset, args.out, tc, resume=args.resume, preset=args.preset)
+    print(f"best held-out loss {res.best_loss:.5f} at epoch {res.best_epoch}; {res.wall_s / 60:.1f} min, "
+          f"peak RSS {res.peak_rss_mb:.0f} MB; checkpoint {res.checkpoint}")
+    return 0

@@ -1,0 +1,104 @@
+"""The whole network: shapes, parameter counts, variants."""
+
+import pytest
+import torch
+
+from console.policy.config import VARIANTS, PolicyConfig
+from console.policy.model import PolicyModel, StepInput, count_parameters
+from console.policy.train import PRESETS, TrainConfig, loss_terms, rollout, weighted
+
+torch.set_num_threads(1)
+
+TINY = PolicyConfig(image_size=16, keypoints=3, channels=(4, 8), hidden=12, union_hidden=6, flat_hidden=12)
+
+
+def step_input(cfg, b=2, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    s = cfg.image_size
+    return StepInput(torch.rand(b, cfg.num_objects, cfg.image_channels, s, s, generator=g),
+                     torch.rand(b, cfg.joint_dim, generator=g), torch.rand(b, cfg.torque_dim, generator=g),
+                     torch.rand(b, cfg.tactile_dim, generator=g))
+
+
+def hand_count(k=5, c1=16, c2=32, j=14, tq=14, ds=2, h=50, u=20, mid=8, objects=2):
+    conv = lambda a, b: a * b * 9 + b  # noqa: E731 - 3x3 (transposed) conv with bias
+    lstm = lambda i, n: 4 * n * (i + n) + 8 * n  # noqa: E731 - LSTMCell, two biases
+    stack = conv(1, c1) + conv(c1, c2) + conv(c2, k)
+    decoder = conv(k, c2) + conv(c2, c1) + conv(c1, 1)
+    d = max(mid // 2, 4)
+    sk = lambda groups: groups * mid * 3 + mid + groups * mid * 5 + mid + (mid * d + d) + (d * 2 * mid + 2 * mid) \
+        + (mid * groups + groups)  # noqa: E731
+    kp = objects * k * 3
+    bottoms = sum(lstm(i, h) for i in (kp, j, tq, ds))
+    union = lstm(4 * h, u) + (u * 4 * h + 4 * h)
+    heads = sum(h * o + o for o in (kp, j, tq, ds))
+    return objects * (2 * stack + decoder) + sk(2) + sk(1) + bottoms + union + heads
+
+
+def test_paper_preset_parameter_count_matches_hand_count():
+    paper = PRESETS["paper"][0]
+    assert paper.image_size == 64 and paper.tactile_dim == 2
+    assert count_parameters(PolicyModel(paper)) == hand_count() == 116_565
+    # the note's count with a 4-value tactile vector
+    assert count_parameters(PolicyModel(PolicyConfig(tactile_dim=4))) == hand_count(ds=4) == 117_067
+    # fully convolutional: the same at 128 px
+    assert count_parameters(PolicyModel(PolicyConfig(image_size=128))) == 116_565
+
+
+@pytest.mark.parametrize("size", [16, 64])
+def test_step_shapes(size):
+    cfg = PolicyConfig(image_size=size) if size == 64 else TINY
+    model = PolicyModel(cfg)
+    out = model.step(step_input(cfg))
+    s = cfg.map_size
+    assert out.images.shape == (2, 2, 1, size, size)
+    assert out.enc_pts.shape == out.dec_pts.shape == (2, 2, cfg.keypoints, 3)
+    assert out.attention.shape == (2, 2, cfg.keypoints, s, s)
+    assert out.angle.shape == (2, 14) and out.torque.shape == (2, 14) and out.tactile.shape == (2, 2)
+    assert len(out.state) == 5  # four bottom LSTMs + union
+    assert ((out.enc_pts[..., :2] >= 0) & (out.enc_pts[..., :2] <= 1)).all()
+
+
+def test_skipping_the_decoders_changes_nothing_else():
+    model = PolicyModel(TINY)
+    x = step_input(TINY)
+    full = model.step(x)
+    lean = model.step(x, decode_images=False)
+    for name in ("angle", "torque", "tactile", "enc_pts", "dec_pts"):
+        assert torch.equal(getattr(full, name), getattr(lean, name))
+    assert all(torch.equal(a, b) for pa, pb in zip(full.state, lean.state, strict=True)
+               for a, b in zip(pa, pb, strict=True))
+
+
+def test_z_of_a_keypoint_is_the_masked_depth_it_attends_to():
+    model = PolicyModel(TINY)
+    x = step_input(TINY)
+    pts, _, att = model.encode(x.images)
+    d = x.images[:, :, 0, 3:-3, 3:-3]  # (B, O, S, S)
+    assert torch.allclose(pts[..., 2], (att * d[:, :, None]).sum((-1, -2)), atol=1e-5)
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_every_variant_builds_steps_and_trains_one_batch(variant):
+    from dataclasses import replace
+
+    torch.manual_seed(0)
+    cfg = replace(TINY, variant=variant)
+    model = PolicyModel(cfg)
+    t = 5
+    seq = [step_input(cfg, seed=i) for i in range(t)]
+    data = {n: torch.stack([getattr(s, n) for s in seq], 1) for n in ("images", "angle", "torque", "tactile")}
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    pred, enc, state = rollout(model, data, 0, t - 1, None)
+    loss = weighted(loss_terms(pred, enc, {k: v[:, 1:] for k, v in data.items()}), TrainConfig().weights, 1.0)
+    loss.backward()
+    opt.step()
+    assert torch.isfinite(loss)
+    changed = [k for k, v in model.state_dict().items() if not torch.equal(v, before[k])]
+    assert any("heads" in k for k in changed) and any("encoders" in k for k in changed)
+    if variant == "no_sam_dam":
+        assert pred["images"].shape[2:4] == (1, 3) and torch.all(enc[..., 2] == 0)
+    if variant == "no_hlstm":
+        assert len(state) == 1
+    assert hasattr(model, "sk_torque") == (variant != "no_sknet")

@@ -1,0 +1,83 @@
+"""The online runner: the same numbers as the training forward pass, warm-up, clamping."""
+
+import numpy as np
+import pytest
+import torch
+
+from console.policy.checkpoint import Checkpoint
+from console.policy.data import VECTORS, Normalizer, PolicyDataset, masked_depth, synthetic_episodes
+from console.policy.model import PolicyModel
+from console.policy.runner import PolicyObservation, PolicyRunner, RunnerConfig
+from console.policy.train import PRESETS, rollout, to_tensors
+
+torch.set_num_threads(1)
+CFG = PRESETS["tiny"][0]
+T = 7
+
+
+@pytest.fixture(scope="module")
+def setup():
+    torch.manual_seed(0)
+    eps = synthetic_episodes(2, T, 24, 32, seed=4)
+    ds = PolicyDataset.from_sequences(CFG, eps)
+    norm = Normalizer.fit({n: getattr(ds, n) for n in VECTORS})
+    model = PolicyModel(CFG)
+    return eps, ds, norm, Checkpoint(CFG, norm, model.state_dict())
+
+
+def observations(ep):
+    md = masked_depth(ep["masks"], ep["depth"])
+    return [PolicyObservation(md[t], ep["masks"][t], ep["rgb"][t], ep["q"][t], ep["tau"][t], ep["tactile"][t])
+            for t in range(len(ep["q"]))]
+
+
+def test_online_steps_equal_the_teacher_forced_training_forward(setup):
+    eps, ds, norm, ck = setup
+    model = ck.build_model()
+    data = to_tensors(ds.subset([1]).normalized(norm))
+    with torch.no_grad():
+        pred, enc, _ = rollout(model, data, 0, T - 1, None)
+    runner = PolicyRunner(ck, RunnerConfig(warmup=False))
+    outs = [runner.step(o) for o in observations(eps[1])]
+    q_expected = norm.denormalize("angle", np.clip(pred["angle"][0].numpy(), 0, 1))
+    assert np.allclose(np.stack([o.q_arm_next for o in outs[:-1]]), q_expected, atol=1e-5)
+    assert np.allclose(np.stack([o.keypoints_now for o in outs]), enc[0].numpy(), atol=1e-5)
+    kp_next = np.stack([o.keypoints_next for o in outs[:-1]])
+    assert np.allclose(kp_next[..., 2], pred["dec_pts"][0, ..., 2].numpy(), atol=1e-5)
+    assert [o.tick for o in outs] == list(range(T)) and all(o.latency_ms > 0 for o in outs)
+    assert outs[0].keypoints_now.shape == (2, CFG.keypoints, 3)
+    runner.reset()
+    again = runner.step(observations(eps[1])[0])
+    assert again.tick == 0 and np.allclose(again.q_arm_next, outs[0].q_arm_next)
+
+
+def test_warmup_blend_starts_at_the_measured_angle_and_fades_out(setup):
+    eps, _, _, ck = setup
+    runner = PolicyRunner(ck, RunnerConfig(warmup_start=2, warmup_end=5))
+    ratios = [runner.blend_ratio(t) for t in range(10)]
+    assert ratios[:2] == [1.0, 1.0] and ratios[2] == pytest.approx(0.8) and ratios[6:] == [0.0] * 4
+    assert all(b <= a for a, b in zip(ratios[:-1], ratios[1:], strict=True))
+    obs = observations(eps[0])
+    first = runner.step(obs[0])
+    assert np.allclose(first.q_arm_next, obs[0].q_arm)
+    plain = PolicyRunner(ck, RunnerConfig(warmup=False))
+    p = [plain.step(o) for o in obs[:3]]
+    runner.reset()
+    w = [runner.step(o) for o in obs[:3]]
+    assert np.allclose(w[2].q_arm_next, 0.2 * p[2].q_arm_next + 0.8 * obs[2].q_arm, atol=1e-5)
+
+
+def test_output_stays_in_the_training_range_and_mixing_uses_the_last_prediction(setup):
+    eps, _, norm, ck = setup
+    obs = observations(eps[0])
+    wild = [PolicyObservation(o.masked_depth, o.masks, o.rgb, o.q_arm + 50.0, o.tau_arm * -40, o.tactile + 1e3)
+            for o in obs]
+    runner = PolicyRunner(ck, RunnerConfig(warmup=False))
+    for o in wild:
+        q = runner.step(o).q_arm_next
+        assert np.all(q >= norm.low["angle"] - 1e-6) and np.all(q <= norm.high["angle"] + 1e-6)
+    plain = PolicyRunner(ck, RunnerConfig(warmup=False))
+    mixed = PolicyRunner(ck, RunnerConfig(warmup=False, input_mix=0.5))
+    a = [plain.step(o).q_arm_next for o in obs[:3]]
+    b = [mixed.step(o).q_arm_next for o in obs[:3]]
+    assert np.allclose(a[0], b[0]) and not np.allclose(a[2], b[2])

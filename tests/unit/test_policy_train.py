@@ -1,0 +1,143 @@
+"""Training: loss alignment and weights, truncated BPTT, warm-up, overfitting, bounds, resume."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from console.errors import UserError
+from console.policy.checkpoint import load_checkpoint
+from console.policy.data import VECTORS, Normalizer, PolicyDataset, synthetic_episodes
+from console.policy.model import PolicyModel, StepInput
+from console.policy.train import (
+    PRESETS,
+    LossWeights,
+    keypoint_warmup,
+    resume_path,
+    rollout,
+    to_tensors,
+    train,
+    window_bounds,
+    window_loss,
+)
+
+torch.set_num_threads(1)
+CFG, TC = PRESETS["tiny"]
+TC = replace(TC, threads=1)
+
+
+def tiny_dataset(n=3, t=6, seed=0):
+    eps = synthetic_episodes(n, t, 24, 32, seed=seed)
+    conds = [{"foot_angle_deg": 30 + 10 * i} for i in range(n)]
+    return PolicyDataset.from_sequences(CFG, eps, names=[f"ep{i}.h5" for i in range(n)], conditions=conds)
+
+
+def tensors(ds):
+    norm = Normalizer.fit({n: getattr(ds, n) for n in VECTORS})
+    return to_tensors(ds.normalized(norm))
+
+
+def test_loss_compares_prediction_at_t_with_target_at_t_plus_one_with_the_paper_weights():
+    torch.manual_seed(0)
+    model = PolicyModel(CFG)
+    data = tensors(tiny_dataset())
+    t = data["images"].shape[1]
+    w = LossWeights()
+    total, terms, _ = window_loss(model, data, data, 0, t - 1, None, w, keypoint_scale=0.5)
+    # the same by hand, one step at a time
+    outs, state = [], None
+    for i in range(t):
+        outs.append(model.step(StepInput(*(data[n][:, i] for n in ("images", *VECTORS))), state))
+        state = outs[-1].state
+    mse = lambda a, b: torch.mean((a - b) ** 2)  # noqa: E731
+    hand = {"image": torch.stack([mse(outs[i].images, data["images"][:, i + 1]) for i in range(t - 1)]).mean(),
+            "keypoint": torch.stack([mse(outs[i].dec_pts, outs[i + 1].enc_pts) for i in range(t - 1)]).mean()}
+    hand.update({n: torch.stack([mse(getattr(outs[i], n), data[n][:, i + 1]) for i in range(t - 1)]).mean()
+                 for n in VECTORS})
+    for k, v in hand.items():
+        assert terms[k].item() == pytest.approx(v.item(), rel=1e-5), k
+    expected = (0.1 * hand["image"] + 1.5 * hand["angle"] + 1.0 * hand["torque"] + 0.2 * hand["tactile"]
+                + 0.5 * 0.1 * hand["keypoint"])
+    assert total.item() == pytest.approx(expected.item(), rel=1e-5)
+    assert (w.image, w.angle, w.torque, w.tactile, w.keypoint) == (0.1, 1.5, 1.0, 0.2, 0.1)
+    # the keypoint target is not detached: its gradient reaches the encoders
+    total.backward()
+    assert model.encoders[0].position[0].weight.grad.abs().sum() > 0
+
+
+def test_windows_carry_the_state_so_predictions_match_one_long_window():
+    torch.manual_seed(0)
+    model = PolicyModel(CFG)
+    data = tensors(tiny_dataset(t=8))
+    with torch.no_grad():
+        whole, _, _ = rollout(model, data, 0, 7, None)
+        first, _, st = rollout(model, data, 0, 3, None)
+        second, _, _ = rollout(model, data, 3, 7, st)
+    assert torch.allclose(torch.cat([first["angle"], second["angle"]], 1), whole["angle"], atol=1e-6)
+
+
+def test_window_bounds_cover_every_prediction_once():
+    for steps, window, offset in [(210, 30, 30), (210, 30, 7), (6, 10, 3), (11, 0, 1)]:
+        b = window_bounds(steps, window, offset)
+        assert b[0][0] == 0 and b[-1][1] == steps - 1
+        assert all(a[1] == c[0] for a, c in zip(b[:-1], b[1:], strict=True))
+        assert all(0 < t1 - t0 <= max(window, steps) for t0, t1 in b)
+
+
+def test_keypoint_warmup_is_a_monotone_s_curve_counted_in_epochs():
+    vals = [keypoint_warmup(e, 100) for e in range(0, 121)]
+    assert vals[0] == 0.0 and vals[100] == pytest.approx(1.0) and vals[120] == 1.0
+    assert all(b >= a for a, b in zip(vals[:-1], vals[1:], strict=True))
+    assert vals[50] == pytest.approx(0.5) and vals[10] < 0.1  # slow start
+    assert keypoint_warmup(5, 0) == 1.0
+
+
+def test_tiny_model_overfits_a_tiny_dataset(tmp_path):
+    ds = tiny_dataset(n=2, t=6)
+    tc = replace(TC, epochs=120, batch_size=2, window=0, vector_noise=0.0, image_noise=0.0, held_out=0,
+                 keypoint_warmup_epochs=0, lr=3e-3)
+    res = train(CFG, ds, tmp_path / "p.pt", tc, progress=False)
+    first, last = res.history[0]["train"]["total"], res.history[-1]["train"]["total"]
+    assert last < 0.5 * first, (first, last)
+    assert res.best_epoch > 60
+
+
+def test_bounds_come_from_the_training_split_only(tmp_path):
+    ds = tiny_dataset(n=3)
+    ds = replace(ds, tactile=ds.tactile + np.arange(3, dtype=np.float32)[:, None, None] * 100)  # episodes differ
+    res = train(CFG, ds, tmp_path / "p.pt", replace(TC, epochs=1, held_out=1), progress=False)
+    ck = load_checkpoint(res.checkpoint)
+    train_names = ck.data_summary["train_episodes"]
+    idx = [ds.names.index(n) for n in train_names]
+    assert len(idx) == 2 and ck.data_summary["held_out_episodes"] not in train_names
+    expected = Normalizer.fit({n: getattr(ds.subset(idx), n) for n in VECTORS})
+    for n in VECTORS:
+        assert np.allclose(ck.normalizer.low[n], expected.low[n]) and np.allclose(ck.normalizer.high[n],
+                                                                                 expected.high[n])
+    everything = Normalizer.fit({"tactile": ds.tactile})
+    assert not np.allclose(ck.normalizer.high["tactile"], everything.high["tactile"]) or not np.allclose(
+        ck.normalizer.low["tactile"], everything.low["tactile"])
+
+
+def test_resume_continues_exactly_where_it_stopped(tmp_path):
+    ds = tiny_dataset(n=3)
+    tc = replace(TC, epochs=3)
+    straight = train(CFG, ds, tmp_path / "a.pt", tc, progress=False)
+    train(CFG, ds, tmp_path / "b.pt", replace(tc, epochs=1), progress=False)
+    assert resume_path(tmp_path / "b.pt").is_file()
+    resumed = train(CFG, ds, tmp_path / "b.pt", tc, resume=True, progress=False)
+    assert resumed.epochs_run == 2 and len(resumed.history) == 3
+    a = torch.load(resume_path(tmp_path / "a.pt"), weights_only=True)["model"]
+    b = torch.load(resume_path(tmp_path / "b.pt"), weights_only=True)["model"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert straight.history[-1]["train"] == pytest.approx(resumed.history[-1]["train"])
+
+
+def test_resume_refuses_a_missing_or_different_run(tmp_path):
+    ds = tiny_dataset(n=3)
+    with pytest.raises(UserError, match="nothing to resume"):
+        train(CFG, ds, tmp_path / "c.pt", TC, resume=True, progress=False)
+    train(CFG, ds, tmp_path / "c.pt", replace(TC, epochs=1), progress=False)
+    with pytest.raises(UserError, match="config"):
+        train(replace(CFG, keypoints=2), ds, tmp_path / "c.pt", TC, resume=True, progress=False)
