@@ -304,7 +304,7 @@ class RobotModel:
     def link_primitives(self) -> list[LinkPrimitive]:
         """The robot as primitives, parsed once from the URDF visuals (meshes become their bounding box)."""
         if self._primitives is None:
-            self._primitives = _primitives(self.urdf, set(self._link_names))
+            self._primitives = _primitives(self.urdf, self.urdf_path, set(self._link_names))
         return list(self._primitives)
 
     # ---------------------------------------------------------------- Jacobians and dynamics
@@ -356,7 +356,7 @@ def _lock_extra_joints(model: pin.Model) -> pin.Model:
     return pin.buildReducedModel(model, extra, pin.neutral(model))
 
 
-def _primitives(urdf, links: set[str]) -> list[LinkPrimitive]:
+def _primitives(urdf, urdf_path: Path, links: set[str]) -> list[LinkPrimitive]:
     materials = {m.name: m for m in (urdf.robot.materials or []) if m.name}
     out: list[LinkPrimitive] = []
     for link in urdf.robot.links:
@@ -379,26 +379,25 @@ def _primitives(urdf, links: set[str]) -> list[LinkPrimitive]:
             elif g.sphere is not None:
                 out.append(LinkPrimitive(link.name, "sphere", (float(g.sphere.radius),), T, rgba))
             elif g.mesh is not None:
-                box = _mesh_box(urdf, g.mesh, T, link.name, rgba)
+                box = _mesh_box(urdf_path, g.mesh, T, link.name, rgba)
                 if box is not None:
                     out.append(box)
     return out
 
 
-def _mesh_box(urdf, mesh, T_link_visual: np.ndarray, link: str, rgba) -> LinkPrimitive | None:
-    """A mesh visual as its axis-aligned bounding box in the visual frame (scaled), or None if not loaded."""
-    node = None
-    for name in urdf.scene.graph.nodes_geometry if urdf.scene is not None else ():
-        # yourdfpy names geometry nodes after the mesh file; find one hanging under this link
-        parent = urdf.scene.graph.transforms.parents.get(name)
-        if parent == link and name in urdf.scene.geometry:
-            node = name
-            break
-    if node is None:
+def _mesh_box(urdf_path: Path, mesh, T_link_visual: np.ndarray, link: str, rgba) -> LinkPrimitive | None:
+    """A mesh visual as its axis-aligned bounding box in the visual frame (scaled); None if unreadable."""
+    import trimesh
+    import yourdfpy
+
+    try:
+        loaded = trimesh.load(yourdfpy.filename_handler_magic(mesh.filename, dir=str(urdf_path.parent)),
+                              force="mesh")
+        lo, hi = np.asarray(loaded.bounds, dtype=float)
+    except Exception:  # missing or unreadable mesh file: the display logs it; the ray caster skips it
         return None
-    lo, hi = urdf.scene.geometry[node].bounds
     scale = np.asarray(mesh.scale if mesh.scale is not None else 1.0, dtype=float) * np.ones(3)
     lo, hi = np.minimum(lo * scale, hi * scale), np.maximum(lo * scale, hi * scale)
     T = T_link_visual.copy()
     T[:3, 3] = T_link_visual[:3, 3] + T_link_visual[:3, :3] @ ((lo + hi) / 2)
-    return LinkPrimitive(link, "box", tuple(float(s) for s in hi - lo), T, rgba)
+    return LinkPrimitive(link, "box", tuple(float(v) for v in hi - lo), T, rgba)

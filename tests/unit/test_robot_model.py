@@ -264,3 +264,36 @@ def test_extra_joints_of_a_manufacturer_urdf_are_locked(tmp_path):
     assert m.joint_names == RobotModel.load().joint_names
     assert m.thumb_tips(m.pose("zero")) == pytest.approx(RobotModel.load().thumb_tips(m.pose("zero")))
     assert Path(m.urdf_path) == p
+
+
+def test_mesh_visuals_become_their_bounding_box(tmp_path):
+    """A manufacturer URDF with meshes: the ray caster gets each mesh as a box (scale applied)."""
+    import trimesh
+
+    part = trimesh.creation.box(extents=(0.2, 0.1, 0.4))
+    part.apply_translation((0.05, 0.0, 0.1))
+    part.export(tmp_path / "chest.stl")
+    text = DEFAULT_URDF.read_text()
+    old = '<visual><origin xyz="-0.043 0 0.31" rpy="0 0 0"/><geometry><box size="0.36 0.355 0.44"/></geometry>'
+    assert old in text
+    text = text.replace(old, '<visual><origin xyz="0 0 0.3" rpy="0 0 1.5707963267948966"/><geometry>'
+                             '<mesh filename="chest.stl" scale="2 1 1"/></geometry>')
+    p = tmp_path / "meshy.urdf"
+    p.write_text(text)
+    m = RobotModel.load(p)
+    chest = [s for s in m.link_primitives() if s.link == "torso/link_3"]
+    assert len(chest) == 1 and chest[0].kind == "box"
+    assert chest[0].size == pytest.approx((0.4, 0.1, 0.4))
+    # box centre (0.1, 0, 0.1) in the mesh frame, turned 90 deg about z, then lifted 0.3
+    assert chest[0].T_link_shape[:3, 3] == pytest.approx([0.0, 0.1, 0.4], abs=1e-6)
+
+
+def test_yourdfpy_and_pinocchio_agree_on_every_link():
+    m = RobotModel.load()  # its own instance: update_cfg changes the yourdfpy scene
+    rng = np.random.default_rng(4)
+    q = np.clip(m.pose("dressing_home") + rng.normal(0, 0.3, m.n), m.lower, m.upper)
+    m.urdf.update_cfg(m.urdf_cfg(q))
+    poses = m.link_poses(q)
+    assert len(poses) == len(m.urdf.link_map)
+    for name, T in poses.items():
+        assert m.urdf.get_transform(name, "world") == pytest.approx(T, abs=1e-9), name
