@@ -119,3 +119,19 @@ def test_every_link_has_primitive_geometry_and_positive_mass():
     listed = 51.7 + 4 * 1.6 + 11.3 + 14.1 + 9.8 + 19.8 + 0.58 + 0.44 + 1.43 + 2 * (
         4.40 + 4.97 + 3.88 + 3.17 + 2.37 + 1.61 + 0.36 + 1.9)  # the notes' masses line (the total 164.9 has more)
     assert total == pytest.approx(listed, abs=0.01)
+
+
+def test_the_committed_urdf_is_what_the_generator_writes():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("generate_urdf", URDF.with_name("generate_urdf.py"))
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    assert gen.build() == URDF.read_text(), "run robot_description/generate_urdf.py after editing it"
+
+
+def test_collision_geometry_loads_for_distances():
+    m = pin.buildModelFromUrdf(str(URDF), mimic=True)
+    g = pin.buildGeomFromUrdf(m, str(URDF), pin.GeometryType.COLLISION)
+    names = {o.name.rsplit("_", 1)[0] for o in g.geometryObjects}
+    assert {"left_arm/link_4", "right_arm/link_4", "torso/link_3", "left_hand/base_link"} <= names
