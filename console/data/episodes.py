@@ -26,6 +26,7 @@ import dataclasses
 import json
 import os
 import queue
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -88,14 +89,13 @@ def final_path_of(partial: Path) -> Path:
 
 def _short(err: BaseException) -> str:
     """One line for an OSError from the OS or from HDF5 (whose messages run over several clauses)."""
-    if isinstance(err, OSError) and err.strerror:
+    if isinstance(err, OSError) and err.strerror and "error message" not in str(err):
         return err.strerror
-    text = str(err).splitlines()[0] if str(err) else type(err).__name__
-    for marker in ("error message = '", "errno = "):
-        if marker in text:
-            tail = text.split(marker, 1)[1]
-            return tail.split("'")[0].split(",")[0].strip()
-    return text[:160]
+    text = str(err)
+    if "error message = '" in text:
+        return text.split("error message = '", 1)[1].split("'")[0]
+    first = text.splitlines()[0] if text else type(err).__name__
+    return first.split(" (")[0][:160]
 
 
 def _meta_json(meta: EpisodeMeta) -> str:
@@ -167,7 +167,9 @@ class EpisodeWriter:
         if not os.access(folder, os.W_OK):
             raise UserError(f"cannot record into {folder}: the folder is not writable")
         if self.partial.exists():
-            raise UserError(f"an unfinished recording {self.partial.name} exists in {folder}; delete it first")
+            raise UserError(
+                f"an unfinished recording {self.partial.name} exists in {folder}; delete it first"
+            )
         meta_text = _meta_json(meta)
         try:
             self._h5 = h5py.File(self.partial, "x")
@@ -196,7 +198,9 @@ class EpisodeWriter:
                 arr = np.asarray(value)
                 shape = arr.shape
                 chunk_rows = 1 if name in _IMAGE_FIELDS else 256
-                kwargs = {"compression": self.compression} if name in _IMAGE_FIELDS and self.compression else {}
+                kwargs = (
+                    {"compression": self.compression} if name in _IMAGE_FIELDS and self.compression else {}
+                )
                 self._ds[name] = self._frames.create_dataset(
                     name,
                     shape=(0, *shape),
@@ -241,10 +245,21 @@ class EpisodeWriter:
             raise
         except (OSError, RuntimeError, ValueError, TypeError) as err:
             self._fail(_short(err))
-            raise UserError(f"recording {self.path.name} stopped at frame {self.num_frames}: {self._failed}") from None
+            raise UserError(
+                f"recording {self.path.name} stopped at frame {self.num_frames}: {self._failed}"
+            ) from None
 
     def _fail(self, reason: str) -> None:
         self._failed = reason
+        # Release the datasets before the file: closing a file whose objects cannot be flushed and
+        # freeing those objects later crashes HDF5. Their failed flush is expected; keep it quiet.
+        hook = sys.unraisablehook
+        sys.unraisablehook = lambda _: None
+        try:
+            self._ds.clear()
+            self._frames = None
+        finally:
+            sys.unraisablehook = hook
         try:
             self._h5.close()
         except Exception:  # the file may be unwritable; the partial stays either way
@@ -269,6 +284,8 @@ class EpisodeWriter:
             self._h5.attrs["num_frames"] = self.num_frames
             self._h5.attrs["closed_unix"] = time.time()
             self._h5.attrs["completed"] = True
+            self._ds.clear()
+            self._frames = None
             self._h5.close()
             self._h5 = None
             fd = os.open(self.partial, os.O_RDONLY)
@@ -342,7 +359,9 @@ class AsyncEpisodeWriter:
         self._error: str | None = None
         self._closed = False
         self._accepted = 0
-        self._thread = threading.Thread(target=self._run, name=f"episode-writer {self.path.name}", daemon=True)
+        self._thread = threading.Thread(
+            target=self._run, name=f"episode-writer {self.path.name}", daemon=True
+        )
         self._thread.start()
 
     path = property(lambda self: self._writer.path)
