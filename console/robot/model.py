@@ -151,11 +151,13 @@ class RobotModel:
             raise UserError(f"malformed URDF {path}: {e}") from None
         if root.tag != "robot":
             raise UserError(f"malformed URDF {path}: root element is <{root.tag}>, not <robot>")
-        joints = {j.get("name") for j in root.iter("joint")}
+        joints = {j.get("name"): j.get("type") for j in root.iter("joint")}
         links = {link.get("name") for link in root.iter("link")}
         for name in REQUIRED_JOINTS:
             if name not in joints:
                 raise UserError(f"URDF {path} lacks required joint {name}")
+            if joints[name] not in ("revolute", "prismatic"):
+                raise UserError(f"URDF {path}: joint {name} is {joints[name]}, it must be revolute")
         for name in REQUIRED_LINKS:
             if name not in links:
                 raise UserError(f"URDF {path} lacks required link {name}")

@@ -105,12 +105,25 @@ def test_frame_poses_link_poses_and_primitives(robot_model):
     assert chest.kind == "box" and chest.size == pytest.approx((0.36, 0.355, 0.44))
     assert chest.T_link_shape[:3, 3] == pytest.approx([-0.043, 0, 0.31])
     assert len(chest.rgba) == 4 and all(0 <= c <= 1 for c in chest.rgba)
-    # a right-side shape is the mirror image of its left counterpart in the world at a symmetric pose
-    left = [p for p in prims if p.link == "left_arm/link_1"][0]
-    right = [p for p in prims if p.link == "right_arm/link_1"][0]
-    cl = (links["left_arm/link_1"] @ left.T_link_shape)[:3, 3]
-    cr = (links["right_arm/link_1"] @ right.T_link_shape)[:3, 3]
-    assert cr == pytest.approx(cl * [1, -1, 1])
+    # every right-side shape is the mirror image of its left counterpart at a symmetric pose
+    S = np.diag([1.0, -1.0, 1.0])
+    by_link: dict[str, list] = {}
+    for p in prims:
+        by_link.setdefault(p.link, []).append(p)
+    pairs = 0
+    for link, shapes in by_link.items():
+        if not link.startswith("left_"):
+            continue
+        twins = by_link[link.replace("left_", "right_", 1)]
+        assert len(twins) == len(shapes)
+        for a, b in zip(shapes, twins, strict=True):
+            Ta, Tb = links[link] @ a.T_link_shape, links[b.link] @ b.T_link_shape
+            assert a.kind == b.kind and a.size == b.size
+            assert Tb[:3, 3] == pytest.approx(S @ Ta[:3, 3], abs=1e-9)
+            if a.kind == "cylinder":  # the axis (shape z) mirrors, up to its sign
+                assert abs(Tb[:3, 2] @ (S @ Ta[:3, 2])) == pytest.approx(1.0)
+            pairs += 1
+    assert pairs == 7 + 1 + 4 * 2 + 3 * 2 * 2  # arm links, hand base, thumb and finger capsules
 
 
 def test_frame_jacobian_matches_finite_differences(robot_model):
@@ -248,6 +261,15 @@ def test_missing_thumb_joint(tmp_path):
     p = tmp_path / "nothumb.urdf"
     p.write_text(text)
     with pytest.raises(UserError, match="left_hand_thumb/joint_2"):
+        RobotModel.load(p)
+
+
+def test_fixed_required_joint(tmp_path):
+    text = DEFAULT_URDF.read_text().replace('<joint name="head/joint_2" type="revolute">',
+                                            '<joint name="head/joint_2" type="fixed">')
+    p = tmp_path / "fixedhead.urdf"
+    p.write_text(text)
+    with pytest.raises(UserError, match="head/joint_2 is fixed"):
         RobotModel.load(p)
 
 
