@@ -1,0 +1,212 @@
+"""The scripted expert: thumb-tip waypoints in the foot frame, turned into joint targets by IK.
+
+The motion follows notes/sim.md section 8 stretched to the demos' 210 ticks: gather the thumbs into
+the opening beyond the toe, approach, stretch the opening, slide it from the toe to the heel and up to
+the ankle, then hold. Both of the paper's motion patterns appear: the main motion is ``parallel`` (both
+thumbs advance together); around the heel, where the friction is highest, the thumbs ``alternate``
+(one leads by a centimetre or two, swapping every half second). A seeded rng adds waypoint and timing
+noise. ``ExpertKnobs`` perturb the motion so each failure rule of the sock model can be provoked.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from console.robot.ik import DualArmIK
+from console.robot.state import THUMB_TIP_FRAMES
+from console.sim.joints import DT
+from console.sim.scene import FootModel, SceneCondition
+
+# segment durations in ticks (before timing noise and the speed knob)
+GATHER_TICKS, APPROACH_TICKS, STRETCH_TICKS, TOE_HEEL_TICKS, HEEL_ANKLE_TICKS = 25, 25, 20, 85, 45
+APPROACH_START_M, APPROACH_END_M = -0.15, -0.05  # arc length of the opening centre (beyond the toe)
+STRETCH_OVER_REQUIRED = 1.12  # the expert's opening width over the largest required width
+ALTERNATE_LEAD_M = 0.016  # thumb lead in the alternating pattern
+ALTERNATE_SWAP_TICKS = 10
+ALTERNATE_BAND_M = (0.05, 0.04)  # alternate from this far before the heel to this far after it
+WAYPOINT_NOISE_M = 0.005
+ANGLE_NOISE_DEG = 2.0
+TIMING_NOISE = 0.10
+IK_ITERS = 8
+
+
+@dataclass(frozen=True)
+class ExpertKnobs:
+    """Perturbations of the expert (defaults: the expert itself).
+
+    stretch: factor on the opening width (0.8 under-stretches: toe snag; 1.35 overstretches: the sock
+    drops). narrow_after_toe: factor on the width once the toe is in (under-stretch later: snag stall).
+    lift_early_m: extra lift of the opening over the last 40 % of the toe-to-heel slide (heel catch).
+    lateral_m: sideways offset of the opening (misaligned approach). tilt_deg: the opening's tilt
+    about the foot's z axis (misaligned). speed: factor on the sliding speed. squeeze_m: pull both
+    thumbs this far toward each other's side during the approach (the arms collide).
+    """
+
+    stretch: float = 1.0
+    narrow_after_toe: float = 1.0
+    lift_early_m: float = 0.0
+    lateral_m: float = 0.0
+    tilt_deg: float = 0.0
+    speed: float = 1.0
+    squeeze_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class ThumbPlan:
+    """Where the opening should be at a tick: centre arc length s, width w (m), lateral offset, lift,
+    thumb lead (m, + = left ahead), tilt (rad)."""
+
+    s: float
+    width: float
+    lateral: float
+    lift: float
+    lead: float
+    tilt: float
+    pattern: str
+
+
+def _smooth(u: float) -> float:
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3 - 2 * u)
+
+
+class ScriptedExpert:
+    """The expert for one episode: ``act(step)`` -> joint targets (n,) each tick, then it holds."""
+
+    def __init__(self, model, condition: SceneCondition, seed: int = 0, knobs: ExpertKnobs | None = None,
+                 ik: DualArmIK | None = None) -> None:
+        self.model = model
+        self.ik = ik or DualArmIK(model)
+        self.knobs = knobs or ExpertKnobs()
+        self.reset(condition, seed)
+
+    def reset(self, condition: SceneCondition, seed: int = 0) -> None:
+        self.condition = condition
+        self.foot = FootModel.of(condition)
+        rng = np.random.default_rng([int(seed), 0x5EC])
+        k = self.knobs
+        durations = np.array([GATHER_TICKS, APPROACH_TICKS, STRETCH_TICKS,
+                              TOE_HEEL_TICKS / k.speed, HEEL_ANKLE_TICKS / k.speed])
+        durations = durations * (1.0 + rng.uniform(-TIMING_NOISE, TIMING_NOISE, size=5))
+        self.bounds = np.concatenate([[0.0], np.cumsum(np.maximum(durations, 2.0))])
+        self.offset = rng.normal(0.0, WAYPOINT_NOISE_M, size=3) * np.array([0.5, 1.0, 0.6])
+        self.angle_noise = math.radians(rng.normal(0.0, ANGLE_NOISE_DEG))
+        self.tick = 0
+        self._last_q: np.ndarray | None = None
+        self._start_thumbs: np.ndarray | None = None
+        self._T_world_foot: np.ndarray | None = None
+        self._held: np.ndarray | None = None
+
+    @property
+    def finish_tick(self) -> int:
+        return int(math.ceil(self.bounds[-1]))
+
+    def plan(self, tick: int) -> ThumbPlan:
+        """The opening's plan at a tick (a pure function of the tick, the foot and the noise)."""
+        f, k, b = self.foot, self.knobs, self.bounds
+        w_rest = f.rest_width
+        w_full = STRETCH_OVER_REQUIRED * f.max_required_width * k.stretch
+        s_toe_end, s_final = f.s_heel + 0.005, f.s_end + 0.006
+        lift, lead, pattern = 0.0, 0.0, "parallel"
+        width = w_full
+        if tick < b[1]:
+            s, width = APPROACH_START_M, w_rest
+        elif tick < b[2]:
+            s = APPROACH_START_M + (APPROACH_END_M - APPROACH_START_M) * _smooth((tick - b[1]) / (b[2] - b[1]))
+            width = w_rest
+        elif tick < b[3]:
+            s = APPROACH_END_M
+            width = w_rest + (w_full - w_rest) * _smooth((tick - b[2]) / (b[3] - b[2]))
+        elif tick < b[4]:
+            u = (tick - b[3]) / (b[4] - b[3])
+            s = APPROACH_END_M + (s_toe_end - APPROACH_END_M) * (0.5 * _smooth(u) + 0.5 * u)
+            if k.lift_early_m and u > 0.6:
+                lift = k.lift_early_m * min((u - 0.6) / 0.3, 1.0)
+        else:
+            u = (tick - b[4]) / (b[5] - b[4])
+            s = s_toe_end + (s_final - s_toe_end) * _smooth(u)
+        if s > 0.06 and tick >= b[3]:
+            width *= k.narrow_after_toe
+        if f.s_heel - ALTERNATE_BAND_M[0] < s < f.s_heel + ALTERNATE_BAND_M[1] and tick < b[5]:
+            pattern = "alternating"
+            lead = ALTERNATE_LEAD_M * (1 if (tick // ALTERNATE_SWAP_TICKS) % 2 == 0 else -1)
+        return ThumbPlan(s, width, k.lateral_m, lift, lead, math.radians(k.tilt_deg) + self.angle_noise, pattern)
+
+    def thumb_targets(self, tick: int, T_world_foot: np.ndarray) -> np.ndarray:
+        """(2, 3) world targets of the left and right thumb tips at a tick."""
+        p = self.plan(tick)
+        f = self.foot
+        c = f.path_point(p.s) + self.offset + np.array([0.0, p.lateral, 0.0]) + f.path_up(p.s) * p.lift
+        # left thumb is on the world's +y side, which is the foot frame's -y
+        side = np.array([math.sin(p.tilt), -math.cos(p.tilt), 0.0])
+        half = p.width / 2
+        if self.knobs.squeeze_m and tick < self.bounds[2]:
+            half = max(half - self.knobs.squeeze_m, -half)
+        tangent = f.path_tangent(max(p.s, 0.0))
+        left = c + side * half + tangent * (p.lead / 2)
+        right = c - side * half - tangent * (p.lead / 2)
+        pts = np.stack([left, right])
+        if tick < self.bounds[1] and self._start_thumbs is not None:  # gather: from where the thumbs were
+            u = _smooth(tick / self.bounds[1])
+            start = (self._start_thumbs - T_world_foot[:3, 3]) @ T_world_foot[:3, :3]
+            pts = start + (pts - start) * u
+        return pts @ T_world_foot[:3, :3].T + T_world_foot[:3, 3]
+
+    def act(self, step) -> np.ndarray:
+        """Joint targets (n,) for this tick from a WorldStep (or anything with ``q``, and ideally
+        ``T_world_foot`` and ``thumbs``)."""
+        q_meas = np.asarray(step.q, dtype=float)
+        if self._last_q is None:
+            self._last_q = q_meas.copy()
+            self._start_thumbs = getattr(step, "thumbs", None)
+            if self._start_thumbs is None:
+                self._start_thumbs = self.model.thumb_tips(q_meas)
+        T = getattr(step, "T_world_foot", None)
+        if T is None:
+            T = self.foot.T_world_foot(0.0)
+        tick = self.tick
+        self.tick += 1
+        if tick > self.finish_tick:
+            if self._held is None:
+                self._held = self._last_q.copy()
+            return self._held.copy()
+        targets = self.thumb_targets(tick, T)
+        res = self.ik.solve(self._last_q, dict(zip(THUMB_TIP_FRAMES, targets, strict=True)), max_iters=IK_ITERS, dt=DT)
+        self._last_q = res.q
+        return res.q.copy()
+
+
+class ExpertController:
+    """The expert as an evaluation controller (``reset(condition, seed)``, ``act(observation)``)."""
+
+    needs_images = False
+
+    def __init__(self, model, knobs: ExpertKnobs | None = None) -> None:
+        self.model = model
+        self.knobs = knobs or ExpertKnobs()
+        self.ik = DualArmIK(model)
+        self._expert: ScriptedExpert | None = None
+
+    def reset(self, condition: SceneCondition, seed: int) -> None:
+        self._expert = ScriptedExpert(self.model, condition, seed, self.knobs, self.ik)
+
+    def act(self, observation) -> np.ndarray:
+        if self._expert is None:
+            raise RuntimeError("ExpertController.act before reset")
+        return self._expert.act(observation)
+
+
+def expert_controller_factory(model=None, knobs: ExpertKnobs | None = None):
+    """A zero-argument factory of ExpertControllers (loads the robot model once if not given)."""
+    if model is None:
+        from console.robot.model import RobotModel
+
+        model = RobotModel.load()
+
+    def make() -> ExpertController:
+        return ExpertController(model, knobs)
+
+    return make

@@ -1,0 +1,209 @@
+"""``SimRobot``: the simulated AIREC behind the same Robot interface as the real one (``--robot sim``).
+
+One control thread calls ``read`` / ``command`` / ``hold``; each ``command`` is one 20 Hz tick of the
+joints (and of the dressing scene when one is attached). A camera thread inside renders the latest
+world state at about 20 Hz, so a tick never waits for ray casting; ``read`` returns the latest
+rendered image together with the object ids and depth rendered from the same state. Scene changes
+from the console (other threads) are queued and applied at the next ``read`` or ``command``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from console.robot.interface import Robot
+from console.robot.state import Phase, RobotState, SceneTruth
+from console.sim.joints import DT, JointServo
+from console.sim.judge import episode_flags
+from console.sim.render import Renderer, check_width, image_height
+from console.sim.scene import SceneCondition, footrest_shape
+from console.sim.shapes import Shape
+from console.sim.world import DressingWorld, SceneFrame, render_frame, sock_shapes
+
+RENDER_PERIOD_S = 0.05
+
+
+@dataclass(frozen=True)
+class SceneView:
+    """The scene as the console's 3D view draws it (world frame, m).
+
+    ``foot`` and ``sock`` are shapes (see console/sim/shapes.py); the opening's centre (3,), width,
+    the phase and progress (m past the toe tip) and the failure, if any; ``covered_fraction`` of the
+    sock path (0 before the toe, 1 at the ankle).
+    """
+
+    condition: SceneCondition
+    foot: tuple[Shape, ...]
+    footrest: Shape
+    sock: tuple[Shape, ...]
+    opening_centre: np.ndarray
+    opening_width: float
+    phase: Phase
+    progress: float
+    covered_fraction: float
+    failure: str | None
+
+
+class SimRobot(Robot):
+    """Simulated robot; with a ``DressingWorld`` it also carries the foot, the sock and the camera."""
+
+    def __init__(self, model, world: DressingWorld | None = None, camera_size: tuple[int, int] = (128, 96),
+                 render: bool = True) -> None:
+        self.model = model
+        self._world = world
+        self._servo = JointServo(model, DT)
+        self._lock = threading.Lock()  # guards the pending ops and the latest frame/image
+        self._pending: list[tuple[str, object]] = []
+        w = check_width(int(camera_size[0]))
+        self.camera_size = (w, int(camera_size[1]) if camera_size[1] else image_height(w))
+        q0 = model.pose("dressing_home")
+        self._q = q0.copy() if world is None else world.last.q.copy()
+        self._dq = np.zeros(model.n)
+        self._target = self._q.copy()
+        zero = np.zeros(model.n)
+        self._tau = model.inverse_dynamics(self._q, zero, zero)
+        self._image: tuple | None = None  # (rgb, ids, depth) rendered from one state
+        self._frame: SceneFrame | None = world.frame() if world is not None else None
+        self._frame_seq = 0
+        self._min_seq = 0  # images rendered from frames before the last reset are stale
+        self._stop = threading.Event()
+        self._wake = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.render_errors = 0
+        if world is not None and render:
+            self._thread = threading.Thread(target=self._render_loop, name="sim-camera", daemon=True)
+            self._thread.start()
+
+    # ------------------------------------------------------------------ Robot interface (control thread)
+    def read(self) -> RobotState:
+        self._apply_pending()
+        t = time.monotonic()
+        w = self._world
+        if w is None:
+            return RobotState(t, self._q.copy(), self._dq.copy(), self._tau.copy(), np.zeros(2))
+        s = w.last
+        with self._lock:
+            image = self._image
+        rgb, ids, depth = image if image is not None else (None, None, None)
+        insert, dress = episode_flags(s.sock)
+        truth = SceneTruth(ids, s.sock.phase, float(s.sock.progress), s.sock.failure, insert, dress, depth)
+        return RobotState(t, s.q.copy(), s.dq.copy(), s.tau.copy(), s.tactile.copy(), rgb, truth)
+
+    def command(self, q_target: np.ndarray) -> np.ndarray:
+        """One tick toward ``q_target`` (clipped to the joint limits); returns the clipped target."""
+        self._apply_pending()
+        target = self._servo.clip_target(q_target)
+        self._target = target
+        if self._world is None:
+            q = self._servo.step(self._q, target)
+            dq = (q - self._q) / DT
+            ddq = (dq - self._dq) / DT
+            self._tau = self.model.inverse_dynamics(q, dq, ddq)
+            self._q, self._dq = q, dq
+        else:
+            s = self._world.step(target)
+            self._q, self._dq, self._tau = s.q, s.dq, s.tau
+            with self._lock:
+                self._frame = self._world.frame()
+                self._frame_seq += 1
+            self._wake.set()
+        return target.copy()
+
+    def hold(self) -> None:
+        """Target := measured q, and tick once toward it (the robot keeps living while held)."""
+        self.command(self._q.copy())
+
+    def close(self) -> None:
+        self._stop.set()
+        self._wake.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+
+    # ------------------------------------------------------------------ scene control (any thread)
+    @property
+    def world(self) -> DressingWorld | None:
+        return self._world
+
+    def set_condition(self, condition: SceneCondition) -> None:
+        """Queue a new scene condition; applied (with a scene reset) at the next read/command."""
+        if not isinstance(condition, SceneCondition):
+            raise TypeError("set_condition needs a SceneCondition")
+        with self._lock:
+            self._pending.append(("condition", condition))
+
+    def reset_scene(self, seed: int | None = None) -> None:
+        """Queue a scene reset: fresh sock in the hands, robot back at dressing_home."""
+        with self._lock:
+            self._pending.append(("reset", seed))
+
+    def scene_view(self) -> SceneView | None:
+        """The latest foot and sock for the 3D view (None without a scene). Safe from any thread."""
+        with self._lock:
+            frame = self._frame
+        w = self._world
+        if frame is None or w is None:
+            return None
+        foot = w.foot if w.condition == frame.condition else type(w.foot).of(frame.condition)
+        sock = frame.sock
+        return SceneView(
+            condition=frame.condition,
+            foot=tuple(foot.shapes(frame.T_world_foot, frame.condition.skin_rgb)),
+            footrest=footrest_shape(),
+            sock=tuple(sock_shapes(foot, frame.T_world_foot, frame.thumbs, sock)),
+            opening_centre=frame.thumbs.mean(axis=0),
+            opening_width=float(sock.width),
+            phase=sock.phase,
+            progress=float(sock.progress),
+            covered_fraction=float(np.clip(sock.progress / foot.s_end, 0.0, 1.0)),
+            failure=sock.failure,
+        )
+
+    def _apply_pending(self) -> None:
+        with self._lock:
+            ops, self._pending = self._pending, []
+        if not ops or self._world is None:
+            return
+        w = self._world
+        condition, seed = w.condition, None
+        for kind, value in ops:
+            if kind == "condition":
+                condition = value
+            elif value is not None:
+                seed = value
+        s = w.reset(condition, seed)
+        self._q, self._dq, self._tau, self._target = s.q.copy(), s.dq.copy(), s.tau.copy(), s.q.copy()
+        with self._lock:
+            self._frame = w.frame()
+            self._frame_seq += 1
+            self._min_seq = self._frame_seq
+            self._image = None
+        self._wake.set()
+
+    # ------------------------------------------------------------------ camera thread
+    def _render_loop(self) -> None:
+        renderer = Renderer(*self.camera_size)
+        done_seq = -1
+        while not self._stop.is_set():
+            self._wake.wait(RENDER_PERIOD_S)
+            self._wake.clear()
+            with self._lock:
+                frame, seq = self._frame, self._frame_seq
+            if frame is None or seq == done_seq:
+                continue
+            t0 = time.monotonic()
+            try:
+                res = render_frame(self.model, frame, renderer)
+            except Exception:  # a broken frame must not kill the camera; count it for the status strip
+                self.render_errors += 1
+                continue
+            with self._lock:
+                if seq >= self._min_seq:
+                    self._image = (res.rgb, res.object_ids, res.depth_m)
+            done_seq = seq
+            rest = RENDER_PERIOD_S - (time.monotonic() - t0)
+            if rest > 0:
+                self._stop.wait(rest)
