@@ -30,7 +30,12 @@ ALTERNATE_BAND_M = (0.05, 0.04)  # alternate from this far before the heel to th
 WAYPOINT_NOISE_M = 0.005
 ANGLE_NOISE_DEG = 2.0
 TIMING_NOISE = 0.10
-IK_ITERS = 8
+IK_ITERS = 4  # per tick; the targets move a few mm a tick
+PRE_IK_ITERS = 300
+GATHER_WIDE_M = 0.25  # the gather passes through a wide posture so the hands never cross
+HAND_PITCH_DEG = 30.0  # the hands lean this far back from pointing along the sock path
+HAND_FRAMES = ("left_hand/base_link", "right_hand/base_link")
+PALM_FRAMES = ("left_hand/palm_link", "right_hand/palm_link")
 
 
 @dataclass(frozen=True)
@@ -96,9 +101,12 @@ class ScriptedExpert:
         self.angle_noise = math.radians(rng.normal(0.0, ANGLE_NOISE_DEG))
         self.tick = 0
         self._last_q: np.ndarray | None = None
-        self._start_thumbs: np.ndarray | None = None
         self._T_world_foot: np.ndarray | None = None
         self._held: np.ndarray | None = None
+        self._thumb_in_hand: np.ndarray | None = None
+        self._pre_q: np.ndarray | None = None
+        self._start_q: np.ndarray | None = None
+        self._mid_q: np.ndarray | None = None
 
     @property
     def finish_tick(self) -> int:
@@ -149,11 +157,27 @@ class ScriptedExpert:
         left = c + side * half + tangent * (p.lead / 2)
         right = c - side * half - tangent * (p.lead / 2)
         pts = np.stack([left, right])
-        if tick < self.bounds[1] and self._start_thumbs is not None:  # gather: from where the thumbs were
-            u = _smooth(tick / self.bounds[1])
-            start = (self._start_thumbs - T_world_foot[:3, 3]) @ T_world_foot[:3, :3]
-            pts = start + (pts - start) * u
         return pts @ T_world_foot[:3, :3].T + T_world_foot[:3, 3]
+
+    def hand_targets(self, thumbs: np.ndarray, T_world_foot: np.ndarray) -> np.ndarray:
+        """(2, 3) world targets of the hand bases: each hand upright over its thumb, the thumb pointing
+        inward, so the hands stay clear of each other while the thumbs are a few centimetres apart."""
+        if self._thumb_in_hand is None:
+            q = self.model.pose("dressing_home")
+            self._thumb_in_hand = np.stack([
+                (np.linalg.inv(self.model.frame_pose(q, h)) @ self.model.frame_pose(q, t))[:3, 3]
+                for h, t in zip(HAND_FRAMES, THUMB_TIP_FRAMES, strict=True)])
+            self._palm_in_hand = np.stack([
+                (np.linalg.inv(self.model.frame_pose(q, h)) @ self.model.frame_pose(q, t))[:3, 3]
+                for h, t in zip(HAND_FRAMES, PALM_FRAMES, strict=True)])
+        y = np.array([0.0, 1.0, 0.0])
+        b = math.radians(HAND_PITCH_DEG)
+        z = T_world_foot[:3, :3] @ (-math.cos(b) * self.foot.path_tangent(0.0) + math.sin(b) * self.foot.path_up(0.0))
+        z = z - (z @ y) * y
+        z /= np.linalg.norm(z)
+        R = np.stack([np.cross(y, z), y, z], axis=1)
+        base = thumbs - self._thumb_in_hand @ R.T
+        return base, base + self._palm_in_hand @ R.T
 
     def act(self, step) -> np.ndarray:
         """Joint targets (n,) for this tick from a WorldStep (or anything with ``q``, and ideally
@@ -161,9 +185,6 @@ class ScriptedExpert:
         q_meas = np.asarray(step.q, dtype=float)
         if self._last_q is None:
             self._last_q = q_meas.copy()
-            self._start_thumbs = getattr(step, "thumbs", None)
-            if self._start_thumbs is None:
-                self._start_thumbs = self.model.thumb_tips(q_meas)
         T = getattr(step, "T_world_foot", None)
         if T is None:
             T = self.foot.T_world_foot(0.0)
@@ -173,10 +194,35 @@ class ScriptedExpert:
             if self._held is None:
                 self._held = self._last_q.copy()
             return self._held.copy()
-        targets = self.thumb_targets(tick, T)
-        res = self.ik.solve(self._last_q, dict(zip(THUMB_TIP_FRAMES, targets, strict=True)), max_iters=IK_ITERS, dt=DT)
+        if tick < self.bounds[1]:  # gather: joint-space blend through postures solved once, offline
+            if self._pre_q is None:
+                self._start_q = self._last_q.copy()
+                end = int(math.ceil(self.bounds[1]))
+                self._mid_q = self.ik.solve(self._last_q, self._goal(end, T, GATHER_WIDE_M), max_iters=PRE_IK_ITERS).q
+                self._pre_q = self.ik.solve(self._mid_q, self._goal(end, T), max_iters=PRE_IK_ITERS).q
+            u = (tick + 1) / self.bounds[1]
+            if u < 0.5:
+                q = self._start_q + (self._mid_q - self._start_q) * _smooth(2 * u)
+            else:
+                q = self._mid_q + (self._pre_q - self._mid_q) * _smooth(2 * u - 1)
+            self._last_q = q
+            return q.copy()
+        res = self.ik.solve(self._last_q, self._goal(tick, T), max_iters=IK_ITERS, dt=DT)
         self._last_q = res.q
         return res.q.copy()
+
+    def _goal(self, tick: int, T_world_foot: np.ndarray, width: float | None = None) -> dict[str, np.ndarray]:
+        """IK targets of a tick: both thumb tips, and the hand bases and palms that fix the hands'
+        orientation; ``width`` overrides the opening width (the wide first stage of the gather)."""
+        thumbs = self.thumb_targets(tick, T_world_foot)
+        if width is not None:
+            c, half = thumbs.mean(axis=0), (thumbs[0] - thumbs[1]) / 2
+            thumbs = c + np.stack([half, -half]) * (width / max(2 * float(np.linalg.norm(half)), 1e-6))
+        base, palm = self.hand_targets(thumbs, T_world_foot)
+        goal = dict(zip(THUMB_TIP_FRAMES, thumbs, strict=True))
+        goal.update(zip(HAND_FRAMES, base, strict=True))
+        goal.update(zip(PALM_FRAMES, palm, strict=True))
+        return goal
 
 
 class ExpertController:

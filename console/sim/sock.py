@@ -32,6 +32,7 @@ HEEL_CATCH_BEFORE_M = (0.08, 0.005)  # window before the heel where lifting catc
 HEEL_CATCH_LIFT_M = 0.035  # opening centre above the path
 ARM_COLLISION_M = 0.01  # closest left-right arm/hand surfaces
 DROP_WIDTH_PER_L = 0.52  # thumbs farther apart than 0.52 L: the sock slips off
+HOLD_WIDTH_PER_REST = 1.2  # the opening goes on the thumbs once they come this close
 FORCE_LIMIT_N = 30.0  # any thumb force
 TORQUE_LIMIT_FRACTION = 0.8  # any arm joint torque, of its rating
 
@@ -39,7 +40,7 @@ FAILURES = ("misaligned_approach", "toe_snag", "snag_stall", "heel_catch", "arm_
             "excessive_force")
 
 # ---- tactile force model (calibrated on the scripted expert, see tests/unit/test_sim_sock.py)
-HOOP_K_N = 15.0  # N per unit strain of the opening (w / w_rest - 1): size-independent tension
+HOOP_K_N = 15.5  # N per unit strain of the opening (w / w_rest - 1): size-independent tension
 FRICTION_MU = 0.55  # friction / tension at full coverage; grows with sqrt(covered fraction)
 SNAG_FORCE_N = 8.0  # extra drag while the fabric is caught
 FORCE_NOISE_N = 0.05  # per axis, from the episode's rng
@@ -85,7 +86,7 @@ class SockModel:
         else:
             s_cmd, off = self.foot.project(c, -np.inf, TOE_PHASE_END_M)
         lift = float(off @ self.foot.path_up(s_cmd))
-        held = st.held or w <= DROP_WIDTH_PER_L * self.foot.length
+        held = st.held or w <= HOLD_WIDTH_PER_REST * self.foot.rest_width
         return replace(st, s_cmd=s_cmd, width=w, stretch=w / self.foot.rest_width, tilt=tilt,
                        lateral=abs(float(off[1])), lift=lift, held=held)
 
