@@ -19,7 +19,8 @@ from console.policy.data import Normalizer
 FORMAT = "dressing-console-policy"
 FORMAT_VERSION = 1
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "assets" / "policy_shipped.pt"
-SHIPPED_COMMAND = "dressing-console demos --count 12 --out DEMOS && dressing-console train --demos DEMOS --out CKPT"
+SHIPPED_COMMAND = ("dressing-console demos --count 12 --out demos && "
+                   "dressing-console train --demos demos --out console/assets/policy_shipped.pt")
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
 
     path = Path(path)
     if path == SHIPPED_CHECKPOINT and not path.exists():
-        raise UserError(f"no shipped checkpoint; train one with `{SHIPPED_COMMAND}` and copy it to {path}")
+        raise UserError(f"no shipped checkpoint at {path}; train one with `{SHIPPED_COMMAND}`")
     if not path.is_file():
         raise UserError(f"checkpoint {path} does not exist")
     try:

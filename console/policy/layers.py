@@ -21,13 +21,14 @@ def lrelu() -> nn.LeakyReLU:
     return nn.LeakyReLU(LRELU_SLOPE)
 
 
-def conv_stack(c_in: int, channels: tuple[int, int], c_out: int, transpose: bool = False) -> nn.Sequential:
-    """Three 3x3 (transposed) valid convolutions, each followed by LeakyReLU(0.3)."""
-    conv = nn.ConvTranspose2d if transpose else nn.Conv2d
+def conv_stack(c_in: int, channels: tuple[int, int], c_out: int, grow: bool = False) -> nn.Sequential:
+    """Three 3x3 convolutions, each followed by LeakyReLU(0.3): valid (the map shrinks by 2 per layer)
+    or, with ``grow``, fully padded (it grows by 2: the same function family and parameter count as a
+    stride-1 transposed convolution, but PyTorch's CPU kernels for it are several times faster)."""
     sizes = (c_in, *channels, c_out)
     layers: list[nn.Module] = []
     for a, b in zip(sizes[:-1], sizes[1:], strict=True):
-        layers += [conv(a, b, 3), lrelu()]
+        layers += [nn.Conv2d(a, b, 3, padding=2 if grow else 0), lrelu()]
     return nn.Sequential(*layers)
 
 
@@ -92,7 +93,7 @@ class HeatmapImageDecoder(nn.Module):
     def __init__(self, c_out: int, channels: tuple[int, int], k: int, sigma2: float = 0.1):
         super().__init__()
         self.sigma2 = sigma2
-        self.deconv = conv_stack(k, (channels[1], channels[0]), c_out, transpose=True)
+        self.deconv = conv_stack(k, (channels[1], channels[0]), c_out, grow=True)
 
     def forward(self, features: Tensor, xy_next: Tensor) -> Tensor:
         """features (B, k, S, S), xy_next (B, k, 2) -> image (B, C, S + 6, S + 6)."""

@@ -92,18 +92,37 @@ class PolicyModel(nn.Module):
     def zero_state(self, batch: int) -> tuple:
         return self.lstm.zero_state(batch)
 
-    def encode(self, images: Tensor, with_features: bool = True) -> tuple[Tensor, list[Tensor], Tensor]:
-        """images (B, O, C, H, W) -> keypoints (B, O, k, 3), features per object, attention (B, O, k, S, S)."""
+    def attend(self, images: Tensor) -> tuple[Tensor, Tensor]:
+        """images (N, O, C, H, W) -> keypoints (N, O, k, 3), attention maps (N, O, k, S, S)."""
         z_from_image = self.config.variant != "no_sam_dam"
-        pts, feats, atts = [], [], []
+        pts, atts = [], []
         for o, enc in enumerate(self.encoders):
             img = images[:, o]
             p, a = self.softmax(enc.position(img), img[:, 0] if z_from_image else None)
             pts.append(p)
             atts.append(a)
-            if with_features:
-                feats.append(enc.features(img))
-        return torch.stack(pts, 1), feats, torch.stack(atts, 1)
+        return torch.stack(pts, 1), torch.stack(atts, 1)
+
+    def features(self, images: Tensor) -> list[Tensor]:
+        """images (N, O, C, H, W) -> one (N, k, S, S) feature map per object, for the decoders."""
+        return [enc.features(images[:, o]) for o, enc in enumerate(self.encoders)]
+
+    def somatosensory(self, torque: Tensor, tactile: Tensor) -> tuple[Tensor, Tensor]:
+        """SK attention on (N, 14) torques and (N, Ds) tactile (identity for no_sknet)."""
+        if not self.use_sk:
+            return torque, tactile
+        return self.sk_torque(torque)[0], self.sk_tactile(tactile)[0]
+
+    def predict(self, hs: list[Tensor]) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """Bottom hidden states (N, hidden) per modality -> next keypoints (N, O, k, 3), angle, torque, tactile."""
+        kp, angle, torque, tactile = (head(h) for head, h in zip(self.heads, hs, strict=True))
+        cfg = self.config
+        return kp.view(-1, cfg.num_objects, cfg.keypoints, 3), angle, torque, tactile
+
+    def decode(self, feats: list[Tensor], dec_pts: Tensor) -> Tensor:
+        """Features per object (N, k, S, S) and predicted keypoints (N, O, k, 3) -> next images (N, O, C, H, W)."""
+        return torch.stack([dec(f, dec_pts[:, o, :, :2])
+                            for o, (dec, f) in enumerate(zip(self.decoders, feats, strict=True))], 1)
 
     def step(self, x: StepInput, state: tuple | None = None, decode_images: bool = True) -> StepOutput:
         """One control step: inputs at t (normalised) -> predictions for t + 1.
@@ -112,22 +131,42 @@ class PolicyModel(nn.Module):
         two thirds of the compute: nothing else depends on them, so angles, keypoints and state are the
         same; ``images`` is then an empty tensor.
         """
-        enc_pts, feats, att = self.encode(x.images, with_features=decode_images)
+        enc_pts, att = self.attend(x.images)
         b = enc_pts.shape[0]
-        torque, tactile = x.torque, x.tactile
-        if self.use_sk:
-            torque, _ = self.sk_torque(torque)
-            tactile, _ = self.sk_tactile(tactile)
+        torque, tactile = self.somatosensory(x.torque, x.tactile)
         hs, state = self.lstm([enc_pts.reshape(b, -1), x.angle, torque, tactile], state)
-        kp, angle, torque_next, tactile_next = (head(h) for head, h in zip(self.heads, hs, strict=True))
-        cfg = self.config
-        dec_pts = kp.view(b, cfg.num_objects, cfg.keypoints, 3)
-        if decode_images:
-            images = torch.stack([dec(f, dec_pts[:, o, :, :2])
-                                  for o, (dec, f) in enumerate(zip(self.decoders, feats, strict=True))], 1)
-        else:
-            images = enc_pts.new_zeros(0)
+        dec_pts, angle, torque_next, tactile_next = self.predict(hs)
+        images = self.decode(self.features(x.images), dec_pts) if decode_images else enc_pts.new_zeros(0)
         return StepOutput(images, angle, torque_next, tactile_next, enc_pts, dec_pts, state, att)
+
+    def forward_window(self, inputs: dict, t0: int, t1: int, state: tuple | None = None):
+        """Teacher-forced steps t0 .. t1-1, numerically the same as calling ``step`` for each.
+
+        inputs: name -> (B, T, ...) for images, angle, torque, tactile. Only the LSTM runs step by
+        step; the convolutions, SK blocks, heads and decoders run once on the whole window (B * W
+        frames), which is what makes CPU training affordable. Returns predictions name -> (B, W, ...)
+        (images, angle, torque, tactile, dec_pts), encoder keypoints of steps t0 .. t1 (B, W + 1, O, k, 3)
+        (the last one is the target of the last prediction) and the state after step t1 - 1.
+        """
+        images = inputs["images"][:, t0 : t1 + 1]
+        b, w1 = images.shape[:2]
+        w = w1 - 1
+        enc, _ = self.attend(images.reshape(b * w1, *images.shape[2:]))
+        enc = enc.view(b, w1, *enc.shape[1:])
+        torque, tactile = self.somatosensory(inputs["torque"][:, t0:t1].reshape(b * w, -1),
+                                             inputs["tactile"][:, t0:t1].reshape(b * w, -1))
+        torque, tactile = torque.view(b, w, -1), tactile.view(b, w, -1)
+        angle = inputs["angle"][:, t0:t1]
+        steps = []
+        for i in range(w):
+            hs, state = self.lstm([enc[:, i].reshape(b, -1), angle[:, i], torque[:, i], tactile[:, i]], state)
+            steps.append(hs)
+        hs = [torch.stack([h[m] for h in steps], 1).reshape(b * w, -1) for m in range(len(steps[0]))]
+        dec_pts, angle_n, torque_n, tactile_n = self.predict(hs)
+        current = images[:, :w].reshape(b * w, *images.shape[2:])
+        images_n = self.decode(self.features(current), dec_pts)
+        pred = {"images": images_n, "angle": angle_n, "torque": torque_n, "tactile": tactile_n, "dec_pts": dec_pts}
+        return {k: v.view(b, w, *v.shape[1:]) for k, v in pred.items()}, enc, state
 
 
 def count_parameters(model: nn.Module) -> int:

@@ -23,7 +23,7 @@ from console.errors import UserError
 from console.policy.checkpoint import Checkpoint, atomic_torch_save, save_checkpoint
 from console.policy.config import PolicyConfig
 from console.policy.data import VECTORS, Normalizer, PolicyDataset, held_out_split, load_demos
-from console.policy.model import PolicyModel, StepInput, count_parameters, detach_state
+from console.policy.model import PolicyModel, count_parameters, detach_state
 
 TERMS = ("image", "angle", "torque", "tactile", "keypoint")
 
@@ -92,21 +92,6 @@ def to_tensors(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
     return {k: torch.from_numpy(np.ascontiguousarray(v, np.float32)) for k, v in arrays.items()}
 
 
-def rollout(model: PolicyModel, inputs: dict, t0: int, t1: int, state):
-    """Steps t0 .. t1-1 on ``inputs`` (name -> (B, T, ...)); returns stacked predictions (B, t1 - t0, ...),
-    the encoder keypoints of steps t0 .. t1 (B, t1 - t0 + 1, O, k, 3) and the state after step t1 - 1.
-    """
-    outs = []
-    for t in range(t0, t1):
-        out = model.step(StepInput(*(inputs[n][:, t] for n in ("images", *VECTORS))), state)
-        state = out.state
-        outs.append(out)
-    last_pts = model.encode(inputs["images"][:, t1], with_features=False)[0]
-    pred = {n: torch.stack([getattr(o, n) for o in outs], 1) for n in ("images", *VECTORS, "dec_pts")}
-    enc = torch.stack([o.enc_pts for o in outs] + [last_pts], 1)
-    return pred, enc, state
-
-
 def loss_terms(pred: dict, enc: torch.Tensor, targets: dict, detach_target: bool = False) -> dict:
     """MSE per term: prediction at t vs target at t + 1; keypoints dec[t] vs enc[t + 1].
 
@@ -131,7 +116,7 @@ def window_loss(model: PolicyModel, inputs: dict, clean: dict, t0: int, t1: int,
 
     Returns (weighted loss, terms, state after step t1 - 1).
     """
-    pred, enc, state = rollout(model, inputs, t0, t1, state)
+    pred, enc, state = model.forward_window(inputs, t0, t1, state)
     terms = loss_terms(pred, enc, {k: v[:, t0 + 1 : t1 + 1] for k, v in clean.items()})
     return weighted(terms, weights, keypoint_scale), terms, state
 

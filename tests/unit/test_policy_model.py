@@ -5,7 +5,7 @@ import torch
 
 from console.policy.config import VARIANTS, PolicyConfig
 from console.policy.model import PolicyModel, StepInput, count_parameters
-from console.policy.train import PRESETS, TrainConfig, loss_terms, rollout, weighted
+from console.policy.train import PRESETS, TrainConfig, loss_terms, weighted
 
 torch.set_num_threads(1)
 
@@ -73,7 +73,7 @@ def test_skipping_the_decoders_changes_nothing_else():
 def test_z_of_a_keypoint_is_the_masked_depth_it_attends_to():
     model = PolicyModel(TINY)
     x = step_input(TINY)
-    pts, _, att = model.encode(x.images)
+    pts, att = model.attend(x.images)
     d = x.images[:, :, 0, 3:-3, 3:-3]  # (B, O, S, S)
     assert torch.allclose(pts[..., 2], (att * d[:, :, None]).sum((-1, -2)), atol=1e-5)
 
@@ -90,7 +90,7 @@ def test_every_variant_builds_steps_and_trains_one_batch(variant):
     data = {n: torch.stack([getattr(s, n) for s in seq], 1) for n in ("images", "angle", "torque", "tactile")}
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     before = {k: v.clone() for k, v in model.state_dict().items()}
-    pred, enc, state = rollout(model, data, 0, t - 1, None)
+    pred, enc, state = model.forward_window(data, 0, t - 1, None)
     loss = weighted(loss_terms(pred, enc, {k: v[:, 1:] for k, v in data.items()}), TrainConfig().weights, 1.0)
     loss.backward()
     opt.step()

@@ -8,7 +8,7 @@ from console.policy.checkpoint import Checkpoint
 from console.policy.data import VECTORS, Normalizer, PolicyDataset, masked_depth, synthetic_episodes
 from console.policy.model import PolicyModel
 from console.policy.runner import PolicyObservation, PolicyRunner, RunnerConfig
-from console.policy.train import PRESETS, rollout, to_tensors
+from console.policy.train import PRESETS, to_tensors
 
 torch.set_num_threads(1)
 CFG = PRESETS["tiny"][0]
@@ -36,7 +36,7 @@ def test_online_steps_equal_the_teacher_forced_training_forward(setup):
     model = ck.build_model()
     data = to_tensors(ds.subset([1]).normalized(norm))
     with torch.no_grad():
-        pred, enc, _ = rollout(model, data, 0, T - 1, None)
+        pred, enc, _ = model.forward_window(data, 0, T - 1, None)
     runner = PolicyRunner(ck, RunnerConfig(warmup=False))
     outs = [runner.step(o) for o in observations(eps[1])]
     q_expected = norm.denormalize("angle", np.clip(pred["angle"][0].numpy(), 0, 1))

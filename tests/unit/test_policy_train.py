@@ -15,7 +15,6 @@ from console.policy.train import (
     LossWeights,
     keypoint_warmup,
     resume_path,
-    rollout,
     to_tensors,
     train,
     window_bounds,
@@ -71,9 +70,9 @@ def test_windows_carry_the_state_so_predictions_match_one_long_window():
     model = PolicyModel(CFG)
     data = tensors(tiny_dataset(t=8))
     with torch.no_grad():
-        whole, _, _ = rollout(model, data, 0, 7, None)
-        first, _, st = rollout(model, data, 0, 3, None)
-        second, _, _ = rollout(model, data, 3, 7, st)
+        whole, _, _ = model.forward_window(data, 0, 7, None)
+        first, _, st = model.forward_window(data, 0, 3, None)
+        second, _, _ = model.forward_window(data, 3, 7, st)
     assert torch.allclose(torch.cat([first["angle"], second["angle"]], 1), whole["angle"], atol=1e-6)
 
 
