@@ -16,10 +16,12 @@ import math
 import os
 import re
 import sqlite3
+import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import wraps
 from pathlib import Path
 
 from console.errors import UserError
@@ -223,10 +225,21 @@ def _validate_outcome(o: TrialOutcome) -> None:
         _check_text("safety trip", reason, 500)
 
 
+def _locked(method: Callable) -> Callable:
+    """Serialise calls: one connection shared by the UI's callback threads."""
+
+    @wraps(method)
+    def wrapper(self, *args, **kwargs):
+        with self._lock:
+            return method(self, *args, **kwargs)
+
+    return wrapper
+
+
 class TrialStore:
     """The study log of one data root (``<data>/console.sqlite``).
 
-    One connection per store; use one store per thread (the UI thread logs, the report reads its own).
+    Thread-safe: one connection, calls serialised by a lock (viser runs callbacks on several threads).
     Every method that writes is one transaction; on error nothing is changed and a UserError says why.
     """
 
@@ -234,6 +247,7 @@ class TrialStore:
         """Open (and create or migrate) the database; ``read_only`` for reports from archived data."""
         self.path = Path(path)
         self.read_only = read_only
+        self._lock = threading.RLock()
         if self.path.is_dir():
             raise UserError(f"{self.path} is a folder, expected the study database file")
         folder = self.path.parent
@@ -250,7 +264,7 @@ class TrialStore:
             raise UserError(f"cannot {what} the study database {self.path.name}: {folder} is not writable")
         self._db = None
         try:
-            self._db = sqlite3.connect(self.path, isolation_level=None, timeout=10.0)
+            self._db = sqlite3.connect(self.path, isolation_level=None, timeout=10.0, check_same_thread=False)
             self._db.execute("PRAGMA foreign_keys = ON")
             mode = self._db.execute("PRAGMA journal_mode = WAL").fetchone()[0]
             self._db.execute("PRAGMA synchronous = FULL")
@@ -270,7 +284,12 @@ class TrialStore:
         # immutable=1 reads a database whose folder cannot hold the -shm file (read-only media).
         flag = "mode=ro" if _writable(self.path.parent) else "immutable=1"
         try:
-            db = sqlite3.connect(f"{self.path.resolve().as_uri()}?{flag}", uri=True, isolation_level=None)
+            db = sqlite3.connect(
+                f"{self.path.resolve().as_uri()}?{flag}",
+                uri=True,
+                isolation_level=None,
+                check_same_thread=False,
+            )
             version = db.execute("PRAGMA user_version").fetchone()[0]
         except sqlite3.DatabaseError as err:
             raise UserError(f"{self.path} is not a usable study database: {err}") from None
@@ -336,6 +355,7 @@ class TrialStore:
     def schema_version(self) -> int:
         return self._db.execute("PRAGMA user_version").fetchone()[0]
 
+    @_locked
     def close(self) -> None:
         self._db.close()
 
@@ -346,6 +366,7 @@ class TrialStore:
         self.close()
 
     # -- participants --------------------------------------------------------------------------
+    @_locked
     def add_participant(self, p: Participant) -> Participant:
         _validate_participant(p)
         try:
@@ -366,6 +387,7 @@ class TrialStore:
             raise UserError(f"participant {p.participant_id} already exists") from None
         return p
 
+    @_locked
     def update_participant(self, p: Participant) -> Participant:
         """Correct a participant's record (same id)."""
         _validate_participant(p)
@@ -386,6 +408,7 @@ class TrialStore:
             raise UserError(f"no participant {p.participant_id}")
         return p
 
+    @_locked
     def participant(self, participant_id: str) -> Participant:
         row = self._db.execute(
             "SELECT participant_id, foot_length_cm, foot_width_cm, ankle_flexibility, skin_tone, consent, notes"
@@ -396,6 +419,7 @@ class TrialStore:
             raise UserError(f"no participant {participant_id}")
         return _participant(row)
 
+    @_locked
     def participants(self) -> list[Participant]:
         """In the order they were added (the schedule's counterbalancing order)."""
         rows = self._db.execute(
@@ -405,6 +429,7 @@ class TrialStore:
         return [_participant(r) for r in rows]
 
     # -- sessions ------------------------------------------------------------------------------
+    @_locked
     def add_session(self, date: str, operator: str, site: str = "", notes: str = "") -> StudySession:
         if not isinstance(date, str) or not re.match(r"^\d{4}-\d{2}-\d{2}$", date):
             raise UserError(f"session date {date!r} must be YYYY-MM-DD")
@@ -418,6 +443,7 @@ class TrialStore:
         )
         return StudySession(cur.lastrowid, date, operator.strip(), site, notes)
 
+    @_locked
     def session(self, session_id: int) -> StudySession:
         row = self._db.execute(
             "SELECT session_id, date, operator, site, notes FROM study_sessions WHERE session_id = ?",
@@ -427,6 +453,7 @@ class TrialStore:
             raise UserError(f"no study session {session_id}")
         return StudySession(*row)
 
+    @_locked
     def sessions(self) -> list[StudySession]:
         rows = self._db.execute(
             "SELECT session_id, date, operator, site, notes FROM study_sessions ORDER BY 1"
@@ -458,6 +485,7 @@ class TrialStore:
         ):
             raise UserError(f"no study session {session_id}; start a session first")
 
+    @_locked
     def begin_trial(
         self,
         participant_id: str,
@@ -496,6 +524,7 @@ class TrialStore:
             raise UserError(f"trial not logged: {err}") from None
         return self.trial(cur.lastrowid)
 
+    @_locked
     def finish_trial(
         self,
         trial_id: int,
@@ -514,15 +543,18 @@ class TrialStore:
             raise UserError(f"trial {trial_id} cannot end before it started")
         if episode_path is not None:
             _check_text("episode path", episode_path, 1000)
-        self._write(
+        cur = self._write(
             "UPDATE trials SET ended_unix=?, insert_success=?, dress_success=?, failure_mode=?, failure_note=?,"
             " aborted=?, abort_reason=?, max_tactile_toe_insertion_n=?, max_tactile_toe_to_heel_n=?,"
             " max_tactile_heel_to_ankle_n=?, safety_trips=?, episode_path=COALESCE(?, episode_path)"
             " WHERE trial_id=? AND ended_unix IS NULL",
             (ended, *_outcome_values(outcome), None if episode_path is None else str(episode_path), trial_id),
         )
+        if cur.rowcount == 0:  # another process finished it in between
+            raise UserError(f"trial {trial_id} already has an outcome")
         return self.trial(trial_id)
 
+    @_locked
     def amend_outcome(self, trial_id: int, outcome: TrialOutcome) -> Trial:
         """Correct the outcome of a finished trial (the operator's later correction)."""
         _validate_outcome(outcome)
@@ -536,6 +568,7 @@ class TrialStore:
         )
         return self.trial(trial_id)
 
+    @_locked
     def log_trial(
         self,
         participant_id: str,
@@ -583,6 +616,7 @@ class TrialStore:
         )
         return self.trial(cur.lastrowid)
 
+    @_locked
     def trial(self, trial_id: int) -> Trial:
         row = self._db.execute(
             f"SELECT {_TRIAL_COLUMNS} FROM trials WHERE trial_id = ?", (trial_id,)
@@ -591,6 +625,7 @@ class TrialStore:
             raise UserError(f"no trial {trial_id}")
         return _trial(row)
 
+    @_locked
     def trials(
         self,
         *,
@@ -617,6 +652,7 @@ class TrialStore:
         rows = self._db.execute(sql + " ORDER BY trial_id", params).fetchall()
         return [_trial(r) for r in rows]
 
+    @_locked
     def open_trials(self) -> list[Trial]:
         """Trials begun but never finished (a crash or a closed console during a run)."""
         rows = self._db.execute(
@@ -625,6 +661,7 @@ class TrialStore:
         return [_trial(r) for r in rows]
 
     # -- demo index ----------------------------------------------------------------------------
+    @_locked
     def index_demo(
         self,
         episode_path: str,
@@ -646,10 +683,12 @@ class TrialStore:
             (str(episode_path), time.time() if created_unix is None else created_unix, num_frames, text),
         )
 
+    @_locked
     def unindex_demo(self, episode_path: str) -> bool:
         """Remove a demo's row (after a soft delete); True if it was there."""
         return self._write("DELETE FROM demos WHERE episode_path = ?", (str(episode_path),)).rowcount > 0
 
+    @_locked
     def demos(self) -> list[tuple[str, float, int, dict]]:
         """(episode_path, created_unix, num_frames, summary) by creation time."""
         rows = self._db.execute("SELECT * FROM demos ORDER BY created_unix, episode_path").fetchall()

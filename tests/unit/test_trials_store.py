@@ -171,3 +171,26 @@ def test_read_only_data_folder(tmp_path):
             with pytest.raises(UserError, match="open read-only"):
                 s.add_participant(Participant("P02", 24.0, consent=True))
         assert {p.name: p.read_bytes() for p in ro.iterdir()} == before
+
+
+def test_store_is_usable_from_several_threads(store):
+    import threading
+
+    sess = store.add_session("2026-12-13", "op1")
+    errors = []
+
+    def log(k0):
+        try:
+            for k in range(k0, k0 + 10):
+                t = store.begin_trial("P01", sess.session_id, "ours", "known", k)
+                store.finish_trial(t.trial_id, OK)
+        except Exception as err:  # reported below
+            errors.append(err)
+
+    threads = [threading.Thread(target=log, args=(10 * i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=30)
+    assert errors == []
+    assert sorted(t.trial_index for t in store.trials()) == list(range(40)) and store.open_trials() == []
