@@ -84,7 +84,7 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
 
     path = Path(path)
     if path == SHIPPED_CHECKPOINT and not path.exists():
-        raise UserError(f"no shipped checkpoint at {path}; train one with `{SHIPPED_COMMAND}`")
+        raise UserError(f"no shipped checkpoint; train one with `{SHIPPED_COMMAND}` (expected at {path})")
     if not path.is_file():
         raise UserError(f"checkpoint {path} does not exist")
     try:
