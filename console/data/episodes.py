@@ -346,7 +346,8 @@ class EpisodeWriter:
 class AsyncEpisodeWriter:
     """``EpisodeWriter`` on a background thread: ``append`` only copies the frame onto a bounded queue.
 
-    ``append`` never blocks: when the queue is full (the disk cannot keep up for ``max_queue`` frames)
+    ``append`` costs about 0.1 ms (a copy of the frame). A crash loses the queued frames too, which only
+    ever lived in the partial file. ``append`` never blocks: when the queue is full (the disk cannot keep up for ``max_queue`` frames)
     or the writer thread has failed, it raises UserError and the recording stops with the partial file
     kept. ``close`` waits for the queued frames (at most ``max_queue`` appends' worth of work) and
     commits; ``discard`` drops queued frames. Constructor errors (read-only folder, existing file) are
@@ -465,14 +466,17 @@ class EpisodeSummary:
 
 
 class EpisodeFile:
-    """A finished episode opened for reading. Arrays are read on request, not at open."""
+    """A finished episode opened for reading. Arrays are read on request, not at open.
+
+    Opened without HDF5 file locking, so a report or exporter can read while the console records
+    (finished files never change) and on filesystems without locks (NFS)."""
 
     def __init__(self, path: Path, *, allow_unfinished: bool = False):
         self.path = Path(path)
         if not self.path.is_file():
             raise UserError(f"episode {self.path} does not exist")
         try:
-            self._h5 = h5py.File(self.path, "r")
+            self._h5 = h5py.File(self.path, "r", locking=False)
         except (OSError, RuntimeError):
             raise UserError(f"episode {self.path} is corrupted or not an HDF5 file") from None
         try:
@@ -574,7 +578,7 @@ class EpisodeListing:
 
 def _is_complete(path: Path) -> bool:
     try:
-        with h5py.File(path, "r") as h5:
+        with h5py.File(path, "r", locking=False) as h5:
             return h5.attrs.get("format") == FORMAT and bool(h5.attrs.get("completed", False))
     except (OSError, RuntimeError):
         return False
