@@ -224,6 +224,8 @@ def sock_shapes(foot: FootModel, T_world_foot: np.ndarray, thumbs: np.ndarray, s
     afterwards a cuff at the opening (the part on the foot is drawn by recolouring the foot)."""
     c = thumbs.mean(axis=0)
     w = max(float(np.linalg.norm(thumbs[0] - thumbs[1])), 0.02)
+    if not sock.held:  # still hanging loosely from the hands: draw it at its rest size
+        w = min(w, foot.rest_width)
     lateral = (thumbs[0] - thumbs[1]) / w
     tangent = T_world_foot[:3, :3] @ foot.path_tangent(max(sock.progress, 0.0))
     tangent = tangent - (tangent @ lateral) * lateral
