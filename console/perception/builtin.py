@@ -32,7 +32,11 @@ from console.robot.state import OBJECTS, SceneTruth
 @dataclass(frozen=True, kw_only=True)
 class BuiltinConfig:
     bins: int = 16  # histogram levels per RGB channel (a power of two <= 64)
-    flood_tolerance: int = 10  # RGB units between neighbouring pixels for the seeding flood fill
+    flood_tolerances: tuple[int, ...] = (4, 6, 9, 13, 18, 24)  # RGB steps between neighbours, tried in turn
+    flood_growth: float = 1.4  # a fill that grows more than this from one tolerance to the next leaked
+    refine_px: float = 2.0  # how far colour may extend the flood region on the prompt frame
+    ring_px: float = 10.0  # width of the surroundings whose colours compete with an object's
+    global_weight: float = 0.3  # weight of the whole background's colours against an object's
     seed_radius_px: float = 1.5  # colours within this distance of a click seed the object's model
     gate_px: float = 5.0  # how far (px) an object may move between two frames
     learn_rate: float = 0.1  # per frame, weight of the new mask's colours in the object's histogram
@@ -46,14 +50,11 @@ class BuiltinConfig:
 def _smooth3(h: np.ndarray) -> np.ndarray:
     """[1, 2, 1] / 4 along each axis of a (b, b, b) histogram (so nearby colours share evidence)."""
     for axis in range(3):
-        p = np.pad(h, [(1, 1) if a == axis else (0, 0) for a in range(3)])
-        sl = [slice(None)] * 3
-        sl[axis] = slice(0, -2)
-        lo = p[tuple(sl)]
-        sl[axis] = slice(2, None)
-        hi = p[tuple(sl)]
-        sl[axis] = slice(1, -1)
-        h = 0.5 * p[tuple(sl)] + 0.25 * (lo + hi)
+        h = np.moveaxis(h, axis, 0)
+        out = 0.5 * h
+        out[1:] += 0.25 * h[:-1]
+        out[:-1] += 0.25 * h[1:]
+        h = np.moveaxis(out, 0, axis)
     return h
 
 
@@ -62,6 +63,7 @@ class _Track:
 
     def __init__(self, nbins: int) -> None:
         self.hist = np.zeros(nbins, np.float32)  # normalised colour density of the object
+        self.ring_hist = np.zeros(nbins, np.float32)  # ... of its surroundings
         self.mask: np.ndarray | None = None  # previous frame's mask
         self.memory: np.ndarray | None = None  # last well-seen extent (for occlusions)
         self.memory_area = 0
@@ -96,12 +98,16 @@ class BuiltinSegmenter(Segmenter):
         return h / s if s > 0 else h
 
     def _probability(self, k: int, idx: np.ndarray) -> np.ndarray:
-        """P(object k | colour) per pixel, from the object's and the background's densities."""
-        fg = self._tracks[k].hist
-        others = [t.hist for j, t in enumerate(self._tracks) if j != k and t.prompt is not None]
-        bg = self._bg_hist if not others else np.maximum(self._bg_hist, *others)
-        lut = fg / (fg + bg + 1e-6)
+        """P(object k | colour) per pixel: the object's density against its surroundings' (a ring around
+        it), the whole background's (damped) and the other objects'."""
+        t = self._tracks[k]
+        others = [o.hist for j, o in enumerate(self._tracks) if j != k and o.prompt is not None]
+        bg = np.maximum.reduce([t.ring_hist, self.config.global_weight * self._bg_hist, *others])
+        lut = t.hist / (t.hist + bg + 1e-6)
         return lut[idx]
+
+    def _ring(self, mask: np.ndarray) -> np.ndarray:
+        return self._dilate(mask, self.config.ring_px) & ~self._dilate(mask, 1)
 
     # ---- geometry helpers --------------------------------------------------------------------------
     def _px(self, px: float) -> int:
@@ -121,13 +127,6 @@ class BuiltinSegmenter(Segmenter):
         hit = np.unique(labels[keep & mask])
         hit = hit[hit > 0]
         return np.isin(labels, hit) if hit.size else np.zeros_like(mask, bool)
-
-    def _flood(self, rgb: np.ndarray, u: float, v: float) -> np.ndarray:
-        h, w = rgb.shape[:2]
-        ff = np.zeros((h + 2, w + 2), np.uint8)
-        tol = (self.config.flood_tolerance,) * 3
-        cv2.floodFill(rgb, ff, (int(u), int(v)), 0, tol, tol, 8 | cv2.FLOODFILL_MASK_ONLY | (255 << 8))
-        return ff[1:-1, 1:-1] > 0
 
     def _point_mask(self, size: tuple[int, int], points) -> np.ndarray:
         m = np.zeros(size, bool)
@@ -165,28 +164,8 @@ class BuiltinSegmenter(Segmenter):
             self._tracks[k] = _Track(self._nbins)
             if p.has_positive:
                 self._tracks[k].prompt = p
-        # Seed regions: flood fills from positive clicks minus those from negative clicks.
-        seeds: dict[int, np.ndarray] = {}
-        for k in changed:
-            p = prompts.objects[k]
-            if not p.has_positive:
-                continue
-            pos = [q for q in p.points if q.positive]
-            neg = [q for q in p.points if not q.positive]
-            region = np.zeros(size, bool)
-            for q in pos:
-                region |= self._flood(rgb, q.u, q.v)
-            if p.box is not None:
-                u0, v0, u1, v1 = (int(x) for x in p.box)
-                box = np.zeros(size, bool)
-                box[v0:v1 + 1, u0:u1 + 1] = True
-                region &= box
-            for q in neg:
-                region &= ~self._flood(rgb, q.u, q.v)
-            region |= self._point_mask(size, pos)
-            region &= ~self._point_mask(size, neg)
-            seeds[k] = region
-        # Background density: everything not seeded (the first estimate), or known not to be an object.
+        seeds = {k: self._seed_region(rgb, prompts.objects[k]) for k in changed if prompts.objects[k].has_positive}
+        # Background density: everything not seeded or tracked, plus the colours under negative clicks.
         claimed = np.zeros(size, bool)
         for k, t in enumerate(self._tracks):
             if k in seeds:
@@ -201,28 +180,71 @@ class BuiltinSegmenter(Segmenter):
         self._bg_hist = bg
         for k, region in seeds.items():
             self._tracks[k].hist = self._density(idx, region)
-        # Two refinement passes: classify, keep what touches the positive clicks, relearn colours.
-        for _ in range(2):
-            for k in seeds:
-                p = prompts.objects[k]
-                pos = self._point_mask(size, [q for q in p.points if q.positive])
-                neg = self._point_mask(size, [q for q in p.points if not q.positive])
-                cand = (self._probability(k, idx) > self.config.min_probability) | pos
-                cand &= ~neg
-                if p.box is not None:
-                    u0, v0, u1, v1 = (int(x) for x in p.box)
-                    box = np.zeros(size, bool)
-                    box[v0:v1 + 1, u0:u1 + 1] = True
-                    cand &= box
-                mask = self._components_touching(cand, pos)
-                mask = self._carve_negatives(mask, neg)
-                seeds[k] = mask
+            self._tracks[k].ring_hist = np.maximum(self._density(idx, self._ring(region) & ~claimed), bg)
+        # Refine within a thin band around the flood: pixels the flood missed (steep shading, edges)
+        # join when their colour says so; look-alike regions beyond the band stay out.
+        for k, region in list(seeds.items()):
+            p = prompts.objects[k]
+            pos = self._point_mask(size, [q for q in p.points if q.positive])
+            neg = self._point_mask(size, [q for q in p.points if not q.positive])
+            support = self._dilate(region, self.config.refine_px) & self._box_mask(p, size)
+            for _ in range(2):
+                cand = ((self._probability(k, idx) > self.config.min_probability) | pos) & ~neg & support
+                mask = self._carve_negatives(self._components_touching(cand, pos), neg)
                 self._tracks[k].hist = self._density(idx, mask)
+            seeds[k] = mask
         for k, region in seeds.items():
             t = self._tracks[k]
+            t.ring_hist = np.maximum(self._density(idx, self._ring(region)), t.ring_hist * 0.5)
             t.mask = region
             t.memory, t.memory_area, t.memory_age = region, int(region.sum()), 0
         return self._finish(rgb, idx, learn=False)
+
+    def _box_mask(self, p: ObjectPrompt, size: tuple[int, int]) -> np.ndarray:
+        if p.box is None:
+            return np.ones(size, bool)
+        u0, v0, u1, v1 = (int(x) for x in p.box)
+        box = np.zeros(size, bool)
+        box[v0:v1 + 1, u0:u1 + 1] = True
+        return box
+
+    def _seed_region(self, rgb: np.ndarray, p: ObjectPrompt) -> np.ndarray:
+        """Flood regions of the positive clicks, minus those of the negative clicks, within the box."""
+        size = rgb.shape[:2]
+        pos = [q for q in p.points if q.positive]
+        neg = [q for q in p.points if not q.positive]
+        region = np.zeros(size, bool)
+        stop = self._point_mask(size, neg) if neg else None
+        for q in pos:
+            region |= self._flood(rgb, q.u, q.v, stop)
+        region &= self._box_mask(p, size)
+        return (region | self._point_mask(size, pos)) & ~self._point_mask(size, neg)
+
+    def _flood(self, rgb: np.ndarray, u: float, v: float, stop: np.ndarray | None = None) -> np.ndarray:
+        """Flood fill from (u, v) with the largest neighbour tolerance before the region suddenly balloons
+        or reaches a ``stop`` pixel (a negative click).
+
+        Smooth shading needs some tolerance; the fill grows with it until it covers the object and
+        settles; a look-alike neighbour (same-coloured background) then shows up as a jump in area
+        from one tolerance to the next, and the fill stops before it.
+        """
+        h, w = rgb.shape[:2]
+        best, best_area, settled = None, 0, False
+        for tol in self.config.flood_tolerances:
+            ff = np.zeros((h + 2, w + 2), np.uint8)
+            cv2.floodFill(rgb, ff, (int(u), int(v)), 0, (tol,) * 3, (tol,) * 3,
+                          8 | cv2.FLOODFILL_MASK_ONLY | (255 << 8))
+            region = ff[1:-1, 1:-1] > 0
+            area = int(region.sum())
+            if best is not None:
+                if (stop is not None and (region & stop).any()) or area > 0.6 * h * w:
+                    break
+                # Only once the fill has settled (the object's extent) does a jump mean a leak.
+                if settled and area > self.config.flood_growth * best_area:
+                    break
+                settled = settled or area <= 1.1 * best_area
+            best, best_area = region, area
+        return best
 
     def _carve_negatives(self, mask: np.ndarray, neg: np.ndarray) -> np.ndarray:
         """Cut off the part of ``mask`` nearer (geodesically) to a negative click than to the rest."""
@@ -279,6 +301,10 @@ class BuiltinSegmenter(Segmenter):
         size = rgb.shape[:2]
         masks = np.zeros((len(OBJECTS), *size), bool)
         label = np.full(size, -1, np.int8)
+        union_all = np.zeros(size, bool)
+        for t in self._tracks:
+            if t.prompt is not None and t.mask is not None:
+                union_all |= t.mask
         for k, t in enumerate(self._tracks):
             if t.prompt is None or t.mask is None:
                 continue
@@ -287,6 +313,8 @@ class BuiltinSegmenter(Segmenter):
             area = int(t.mask.sum())
             if learn and area > 0:
                 t.hist = (1 - c.learn_rate) * t.hist + c.learn_rate * self._density(idx, t.mask)
+                t.ring_hist = (1 - c.bg_learn_rate) * t.ring_hist + c.bg_learn_rate * self._density(
+                    idx, self._ring(t.mask) & ~union_all)
             # The occlusion memory is the last extent seen at (nearly) full size; it is refreshed while
             # the object is fully seen and forgotten after ``memory_frames`` of partial view.
             t.memory_area = max(area, int(t.memory_area * 0.995))
