@@ -16,12 +16,12 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from console.control import intents as I
-from console.control.recorder import Recorder
+from console.control.recorder import Recorder, RecordingResult
 from console.control.roles import Roles
 from console.control.safety import SafetySupervisor
 from console.control.snapshot import (
@@ -46,7 +46,7 @@ from console.robot.teleop import TeleopMapper
 @dataclass(frozen=True)
 class LoopConfig:
     rate_hz: float = 20.0
-    jog_timeout_s: float = 0.3  # deadman: a jog not renewed within this stops moving
+    jog_timeout_s: float = 0.15  # deadman: a jog not renewed within this stops moving (3 ticks)
     home_speed_fraction: float = 0.3  # of the velocity rating, for ramped moves to poses
     home_tolerance_rad: float = 0.01
     tick_log_size: int = 4000
@@ -106,6 +106,7 @@ class _State:
     keypoints_next: np.ndarray | None = None
     policy_ms: float = 0.0
     last_saved: str | None = None
+    last_truth: object | None = None  # SceneTruth of the latest reading (sim), for trial outcomes
     record_error: str | None = None
 
 
@@ -137,6 +138,7 @@ class ControlLoop:
         self.timer = LoopTimer(self.config.rate_hz, clock=clock)
         self.bus = SnapshotBus()
         self.tick_log: deque[TickRecord] = deque(maxlen=self.config.tick_log_size)
+        self.finished_recordings: queue.SimpleQueue[RecordingResult] = queue.SimpleQueue()
         self.home = model.pose("dressing_home")
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._stop_lock = threading.Lock()
@@ -175,7 +177,10 @@ class ControlLoop:
             self._thread.join(timeout)
             self._thread = None
         if self.recorder.active:
-            self.recorder.stop()
+            self._finish_recording()
+        self.recorder.wait()
+        for result in self.recorder.poll():
+            self._after_recording(result)
 
     # ---- the control thread ----------------------------------------------------------------
 
@@ -203,6 +208,7 @@ class ControlLoop:
         s = self.s
         t0 = self.timer.start_tick()
         state = self.robot.read()
+        s.last_truth = state.truth
         if s.q_target is None:
             s.q_target = state.q.copy()
         self.timer.section("read")
@@ -216,6 +222,8 @@ class ControlLoop:
         t_cmd = self.clock()
         self.timer.section("command")
         self._record(state, held)
+        for result in self.recorder.poll():
+            self._after_recording(result)
         self.timer.section("record")
         self.tick_log.append(TickRecord(self._tick, t0, t_cmd, s.mode.value, held))
         compute = self.timer.end_tick()
@@ -458,6 +466,7 @@ class ControlLoop:
         folder = "demos" if kind == "demo" else f"trials/{intent.meta.get('participant', 'adhoc')}"
         if kind == "trial":
             meta.source = "policy"
+            meta.outcome = {"trial": {k: v for k, v in intent.meta.items() if not hasattr(meta, k)}}
         path = self.recorder.start(meta, intent.auto_stop_ticks, folder=folder)
         self.s.record_error = None
         self.s.message = f"recording {path.name}"
@@ -465,18 +474,24 @@ class ControlLoop:
     def _finish_recording(self, discard: bool = False, outcome: dict | None = None) -> None:
         if not self.recorder.active:
             return
-        if outcome is not None and self.s.last_trip:
-            outcome = {**outcome, "safety_trip": self.s.last_trip}
-        result = self.recorder.stop(discard=discard, outcome=outcome)
-        self._after_recording(result)
+        outcome = dict(outcome or {})
+        truth = self.s.last_truth
+        if truth is not None:
+            outcome.update(insert_success=truth.insert_success, dress_success=truth.dress_success,
+                           failure=truth.failure, phase=int(truth.phase))
+        if self.s.last_trip:
+            outcome["safety_trip"] = self.s.last_trip
+        path = self.recorder.stop(discard=discard, outcome=outcome)
+        self.s.message = f"{'discarding' if discard else 'saving'} {path.name}"
 
-    def _after_recording(self, result) -> None:
+    def _after_recording(self, result: RecordingResult) -> None:
         s = self.s
+        self.finished_recordings.put(result)
         if result.error:
             s.record_error = result.error
             s.message = result.error
-            self.robot.hold()
-            s.mode, s.q_target, s.jog = (Mode.ESTOP if s.estop else Mode.HOLD), None, None
+            if s.mode not in (Mode.HOLD, Mode.ESTOP):
+                self._trip(f"recording_failed: {result.error}")
         elif result.path is not None:
             s.last_saved = str(result.path)
             s.message = f"saved {result.path.name} ({result.frames} ticks)"
@@ -502,6 +517,8 @@ class ControlLoop:
         result = self.recorder.append(frame)
         if result is not None:
             self._after_recording(result)
+        elif self.recorder.due:
+            self._finish_recording()
 
     # ---- publishing -------------------------------------------------------------------------------
 

@@ -74,7 +74,8 @@ class SafetySupervisor:
         if bad.size:
             i = bad[0]
             return Verdict(False, f"target_jump: {names[i]} target {np.degrees(jump[i]):.1f} deg from measured")
-        bad = np.flatnonzero(np.abs(tau) > self.max_torque)
+        arms = self.model.arm_indices  # the joints whose torque is sensed (the hands' is not)
+        bad = arms[np.abs(tau[arms]) > self.max_torque[arms]]
         if bad.size:
             i = bad[0]
             return Verdict(False, f"torque_limit: {names[i]} {tau[i]:.1f} Nm > {self.max_torque[i]:.1f} Nm")

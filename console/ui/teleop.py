@@ -56,7 +56,7 @@ class TeleopPanel:
         self.gizmos_on = g.add_checkbox("Hand gizmos", False, hint="drag a target per hand in the 3D view")
         self.gizmos_on.on_update(lambda _: self._show_gizmos(self.gizmos_on.value))
         self._gizmos: list = []
-        self._actuation = [self.hand, self.pattern, self.step, *self.buttons, self.home, self.gizmos_on]
+        self._actuation = [*self.buttons, self.home, self.gizmos_on]  # selections (hand, pattern) stay free
 
     def toggle_pattern(self) -> None:
         self.pattern.value = (Pattern.ALTERNATING if self.pattern.value == Pattern.PARALLEL.value

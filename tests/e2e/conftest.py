@@ -112,7 +112,7 @@ def open_page(browser, request):
         ctx.close()
 
 
-def wait_for(predicate, timeout: float = 10.0, interval: float = 0.02):
+def wait_for(predicate, timeout: float = 10.0, interval: float = 0.02, message=None):
     """Poll a server-side condition (tests assert on the server, never on sleeps)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -120,4 +120,4 @@ def wait_for(predicate, timeout: float = 10.0, interval: float = 0.02):
         if value:
             return value
         time.sleep(interval)
-    raise AssertionError("condition not met within timeout")
+    raise AssertionError(f"condition not met within {timeout} s" + (f": {message()}" if message else ""))
