@@ -83,6 +83,9 @@ def save_model(kind: str, config, folder: str | Path, seed: int = 0) -> Path:
     import torch
     from transformers import DepthAnythingForDepthEstimation, Sam2VideoModel
 
+    from transformers.utils import logging as hf_logging
+
+    hf_logging.disable_progress_bar()
     cls = {"sam2": Sam2VideoModel, "dam": DepthAnythingForDepthEstimation}[kind]
     torch.manual_seed(seed)
     folder = Path(folder)
