@@ -82,7 +82,6 @@ def save_model(kind: str, config, folder: str | Path, seed: int = 0) -> Path:
     """Random weights for ``config`` (kind "sam2" or "dam") saved with ``save_pretrained`` into ``folder``."""
     import torch
     from transformers import DepthAnythingForDepthEstimation, Sam2VideoModel
-
     from transformers.utils import logging as hf_logging
 
     hf_logging.disable_progress_bar()
