@@ -1,0 +1,58 @@
+"""Builtin segmenter against the oracle on whole scripted-expert episodes rendered by the simulator."""
+
+import numpy as np
+import pytest
+
+from benchmarks.perception import sim_episode
+from console.perception.builtin import BuiltinSegmenter
+from console.perception.depth import SimDepth
+from console.perception.evaluation import auto_prompt, evaluate_episode
+from console.perception.oracle import oracle_masks
+from console.perception.pipeline import PerceptionPipeline
+from console.robot.state import Phase, SceneTruth
+from console.sim.scene import UNKNOWN_BACKGROUNDS
+
+
+@pytest.fixture(scope="module")
+def model():
+    from console.robot.model import RobotModel
+
+    return RobotModel.load()
+
+
+def builtin_iou(model, background):
+    frames = sim_episode(background, 128, model=model)
+    result = evaluate_episode(BuiltinSegmenter(), [(rgb, ids) for rgb, ids, _ in frames])
+    for rows in result.prompts.to_json().values():  # at most 2 positive + 1 negative clicks per object
+        assert sum(r[2] for r in rows) <= 2 and sum(1 - r[2] for r in rows) <= 1
+    assert result.per_frame.shape == (len(frames), 2)
+    return result
+
+
+def test_builtin_follows_the_oracle_on_the_known_background(model):
+    result = builtin_iou(model, "known")
+    assert result.mean >= 0.90, result.per_object
+
+
+def test_builtin_follows_the_oracle_on_unknown_backgrounds(model):
+    """Some have sock-coloured stripes or skin-coloured patches that touch the objects."""
+    means = {name: builtin_iou(model, name).mean for name in UNKNOWN_BACKGROUNDS}
+    assert np.mean(list(means.values())) >= 0.85, means
+    assert min(means.values()) >= 0.70, means  # no background where tracking is lost for good
+
+
+def test_pipeline_on_sim_frames_gives_masked_relative_inverse_depth(model):
+    frames = sim_episode("known", 128, ticks=30, model=model)
+    pipe = PerceptionPipeline(BuiltinSegmenter(), SimDepth())
+    rgb, ids, depth = frames[0]
+    prompts, _ = auto_prompt(BuiltinSegmenter(), rgb, oracle_masks(ids))
+    pipe.set_prompts(prompts)
+    for rgb, ids, depth in frames:
+        truth = SceneTruth(ids, Phase.APPROACH, 0.0, None, False, False, depth)
+        res = pipe.step(rgb, truth)
+        assert res.error is None and res.prompted
+        assert res.depth.shape == ids.shape and 0.0 <= res.depth.min() and res.depth.max() == 1.0
+        # the objects in the hands are nearer than the background behind them: larger inverse depth
+        obj, bg = res.depth[(ids == 2) | (ids == 1)], res.depth[(ids == 0) & (depth > 0)]
+        assert np.median(obj) > np.median(bg)
+        np.testing.assert_array_equal(res.masked_depth, res.masks * res.depth[None])
