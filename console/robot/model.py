@@ -71,7 +71,9 @@ class DressingHome:
     """
 
     torso_deg: tuple[float, float, float] = (-45.0, 100.0, 0.0)
-    head_deg: tuple[float, float, float] = (0.0, 37.0, 0.0)
+    # The paper uses head (0, 37, 0) on the real wide-angle lens; with our pinhole camera model that looks
+    # 88 deg down and the foot leaves the image (robot_description/README.md), so the default is 0.
+    head_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     arm_deg: tuple[float, ...] = (35.0, -85.0, -60.0, 135.0, 150.0, 25.0, 23.0)
     thumb_deg: tuple[float, float, float] = (40.0, 20.0, 30.0)
     finger_deg: float = 70.0
