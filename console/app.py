@@ -99,19 +99,38 @@ def build_pipeline(options: AppOptions) -> PerceptionPipeline:
                               make_depth(options.depth, **depth_options))
 
 
-def load_policy(name: str | None):
-    """A PolicyRunner for the checkpoint, or None (with the reason) when there is none to load."""
-    if name is None:
-        return None, "no policy selected"
+def load_runner(name: str):
+    """A PolicyRunner for a checkpoint ('shipped' or a path); UserError when it cannot be loaded."""
     from console.policy.checkpoint import load_checkpoint, resolve_checkpoint
     from console.policy.runner import PolicyRunner
 
     path = resolve_checkpoint(name)
-    if name == "shipped" and not path.exists():
-        return None, "no shipped checkpoint in this build"
     runner = PolicyRunner(load_checkpoint(path))
     runner.name = path.name
-    return runner, f"policy {path.name}"
+    return runner
+
+
+def initial_policy(name: str | None):
+    """The policy ``serve`` starts with, or None and the reason (a console without one still runs)."""
+    if name is None:
+        return None, "no policy selected"
+    from console.policy.checkpoint import resolve_checkpoint
+
+    if name == "shipped" and not resolve_checkpoint(name).exists():
+        return None, "no shipped checkpoint in this build"
+    runner = load_runner(name)
+    return runner, f"policy {runner.name}"
+
+
+def open_store(data_root: Path):
+    """The study log; a console without a writable data root still runs (and says why)."""
+    from console.trials.store import TrialStore
+
+    try:
+        data_root.mkdir(parents=True, exist_ok=True)
+        return TrialStore(data_root / "console.sqlite"), f"study log {data_root / 'console.sqlite'}"
+    except (UserError, OSError) as err:
+        return None, f"study log unavailable: {err}"
 
 
 class ConsoleApp:
@@ -134,12 +153,13 @@ class ConsoleApp:
         self.camera_size = (w, w * 3 // 4)
         self.robot = build_robot(options, self.model, self.camera_size)
         self.pipeline = build_pipeline(options)
-        self.policy, self.policy_note = load_policy(options.policy)
+        self.policy, self.policy_note = initial_policy(options.policy)
         self.roles = Roles()
         dt = 1.0 / self.config.loop.rate_hz
         self.safety = SafetySupervisor(self.model, self.config.safety, dt)
         self.teleop = TeleopMapper(self.model, DualArmIK(self.model))
         self.recorder = Recorder(self.data_root, list(self.model.joint_names))
+        self.store, self.store_note = open_store(self.data_root)
         self.loop = ControlLoop(self.robot, self.model, self.safety, self.teleop, self.roles, self.recorder,
                                 pipeline=self.pipeline, policy=self.policy, config=self.config.loop)
         self._prompts = PromptSet((self.camera_size[1], self.camera_size[0]))
@@ -171,15 +191,21 @@ class ConsoleApp:
             "robot": f"{self.options.robot} ({self.model.urdf_path.name}, {self.model.n} joints)",
             "segmenter": self.options.segmenter, "depth": self.options.depth,
             "policy": self.policy_note, "camera": f"{self.camera_size[0]}x{self.camera_size[1]} px",
-            "data folder": str(self.data_root.resolve()),
+            "data folder": str(self.data_root.resolve()), "study log": self.store_note,
             "versions": f"console {console.__version__}, viser {viser.__version__}",
         }
 
-    def extra_panels(self) -> list:
-        return []
+    def load_policy(self, name: str):
+        return load_runner(name)
 
-    def scene_view(self, server):
-        return None
+    @property
+    def has_scene(self) -> bool:
+        return hasattr(self.robot, "scene_view")
+
+    def scene_view(self):
+        """The simulator's foot and sock for the 3D view (display only), or None."""
+        view = getattr(self.robot, "scene_view", None)
+        return view() if view is not None else None
 
     def trial_banner(self) -> str | None:
         return None
@@ -232,6 +258,8 @@ class ConsoleApp:
         if self.server is not None:
             self.server.stop()
         self.robot.close()
+        if self.store is not None:
+            self.store.close()
 
 
 def options_from_args(args) -> AppOptions:

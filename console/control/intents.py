@@ -8,7 +8,6 @@ but the controller are rejected before they reach the queue. Units: metres, radi
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -109,9 +108,29 @@ class Retreat:
 
 
 @dataclass(frozen=True)
-class LoadPolicy:
+class UsePolicy:
+    """Swap the policy the next autonomous run uses (loaded by the app, off the control thread)."""
+
     client_id: int | None
-    path: Path
+    runner: object | None  # a console.policy.runner.PolicyRunner, or None to unload
+
+
+@dataclass(frozen=True)
+class ResetScene:
+    """Simulator only: a new scene condition (or the same one again) with a fresh sock in the hands.
+
+    The sim puts the robot back at dressing_home, so it is accepted only while the robot holds."""
+
+    client_id: int | None
+    condition: object | None = None  # a console.sim.scene.SceneCondition, None = same condition
+
+
+@dataclass(frozen=True)
+class MarkPhase:
+    """The operator marks the dressing phase live on the real robot (sim phases come from the sim)."""
+
+    client_id: int | None
+    phase: int
 
 
 Intent = (
@@ -127,7 +146,9 @@ Intent = (
     | StopRecording
     | StartAutonomous
     | Retreat
-    | LoadPolicy
+    | UsePolicy
+    | ResetScene
+    | MarkPhase
 )
 
 IMMEDIATE = (Stop, EStop)

@@ -107,6 +107,8 @@ class _State:
     policy_ms: float = 0.0
     last_saved: str | None = None
     last_truth: object | None = None  # SceneTruth of the latest reading (sim), for trial outcomes
+    marked_phase: Phase = Phase.APPROACH  # operator marks (real robot)
+    skip_command: bool = False
     record_error: str | None = None
 
 
@@ -320,8 +322,30 @@ class ControlLoop:
                 self._finish_recording(discard=intent.discard)
             case I.StartAutonomous():
                 self._start_autonomy(intent, state)
-            case I.LoadPolicy():
-                raise UserError("load policies through the app, not the loop")
+            case I.UsePolicy():
+                if s.autonomy is not None:
+                    raise UserError("cannot change the policy during an autonomous run")
+                self.policy = intent.runner
+                s.message = f"policy: {getattr(intent.runner, 'name', 'none')}"
+            case I.ResetScene():
+                self._reset_scene(intent)
+            case I.MarkPhase():
+                s.marked_phase = Phase(intent.phase)
+
+    def _reset_scene(self, intent: I.ResetScene) -> None:
+        s = self.s
+        if s.mode not in (Mode.HOLD,) or s.autonomy is not None or self.recorder.active:
+            raise UserError("reset the scene only while the robot holds (not teleoperating, recording or running)")
+        set_condition = getattr(self.robot, "set_condition", None)
+        if set_condition is None:
+            raise UserError("scene control needs the simulated robot")
+        if intent.condition is not None:
+            set_condition(intent.condition)
+        else:
+            self.robot.reset_scene()
+        s.q_target = None  # the sim puts the robot back at dressing_home: re-anchor on the next read
+        s.skip_command = True  # and send nothing until that read, or we would pull it back
+        s.message = "scene reset"
 
     # ---- modes ---------------------------------------------------------------------------------
 
@@ -357,6 +381,9 @@ class ControlLoop:
     def _send(self, state: RobotState, target: np.ndarray | None) -> bool:
         """Command the target through the safety supervisor; return True when the robot holds."""
         s = self.s
+        if s.skip_command:
+            s.skip_command = False
+            return True
         with self._stop_lock:
             stop_pending = bool(self._pending_stops)
         if stop_pending:
@@ -383,8 +410,7 @@ class ControlLoop:
             s.autonomy_ended = f"fault: {reason}"
             self._end_autonomy()
         s.mode, s.jog, s.hand_targets, s.goal_pose, s.then_autonomous = Mode.HOLD, None, None, None, None
-        s.q_target = None
-        self.robot.hold()
+        s.q_target = None  # this tick's (or the next tick's) command holds at the measured angles
 
     # ---- perception and autonomy ---------------------------------------------------------------
 
@@ -507,7 +533,7 @@ class ControlLoop:
         rgb = state.rgb if state.rgb is not None else np.zeros((h, w, 3), np.uint8)
         masks = p.masks if p is not None else np.zeros((len(OBJECTS), h, w), bool)
         depth = p.depth if p is not None else np.zeros((h, w), np.float32)
-        phase = state.truth.phase if state.truth is not None else Phase.APPROACH
+        phase = state.truth.phase if state.truth is not None else s.marked_phase
         frame = EpisodeFrame(
             t=state.t, rgb=rgb, masks=masks, depth=depth,
             q=state.q[idx].astype(np.float32), tau=state.tau[idx].astype(np.float32),
@@ -531,7 +557,7 @@ class ControlLoop:
             tick=self._tick, t=t0, mode=s.mode, q=state.q, q_target=s.q_target, tau=state.tau,
             tactile=state.tactile, thumb_tips=self.model.thumb_tips(state.q),
             hand_targets=None if s.hand_targets is None else s.hand_targets.copy(),
-            phase=state.truth.phase if state.truth is not None else None,
+            phase=state.truth.phase if state.truth is not None else s.marked_phase,
             loop=self.timer.stats() if self._tick % 10 == 0 or self.bus.latest() is None else self.bus.latest().loop,
             controller_id=self.roles.controller,
             safety=SafetyStatus(s.estop, s.fault, s.last_trip),

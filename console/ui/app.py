@@ -22,6 +22,8 @@ from console.control.snapshot import Mode, Snapshot
 from console.ui.camera import CameraView, PromptPanel, compose_for
 from console.ui.context import UiContext
 from console.ui.robot_view import RobotView
+from console.ui.run import RunPanel
+from console.ui.scene import ScenePanel, SceneView3D
 from console.ui.status import StatusStrip
 from console.ui.system import SystemPanel
 from console.ui.teleop import TeleopPanel
@@ -44,9 +46,11 @@ class ClientConsole:
         with tabs.add_tab("Teleop", icon="arrows-move"):
             self.teleop = TeleopPanel(ctx, client, services.config.teleop.step_choices_m,
                                       services.config.teleop.step_m)
-        for title, icon, factory in services.extra_panels():
-            with tabs.add_tab(title, icon=icon):
-                self.panels[title] = factory(ctx, client)
+        with tabs.add_tab("Run", icon="robot"):
+            self.panels["Run"] = RunPanel(ctx, client)
+        if services.has_scene:
+            with tabs.add_tab("Scene", icon="shoe"):
+                self.panels["Scene"] = ScenePanel(ctx, client)
         with tabs.add_tab("System", icon="settings"):
             self.system = SystemPanel(ctx, client, services.facts())
         self._controlling: bool | None = None
@@ -84,7 +88,7 @@ class ConsoleUI:
             point_shape="circle")
         self.hand_targets = server.scene.add_point_cloud(
             "/hand_targets", np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint8), point_size=0.015)
-        self.scene_view = services.scene_view(server)
+        self.scene_view = SceneView3D(server, services.scene_view) if services.has_scene else None
         self.clients: dict[int, ClientConsole] = {}
         self._clients_lock = threading.Lock()
         server.on_client_connect(self._connect)
