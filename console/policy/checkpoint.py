@@ -32,6 +32,7 @@ class Checkpoint:
     state_dict: dict  # parameter name -> torch.Tensor
     data_summary: dict = field(default_factory=dict)  # episodes, count, steps, lengths, conditions
     train_summary: dict = field(default_factory=dict)  # preset, train config, epoch, held-out loss
+    path: Path | None = None  # the file it was loaded from
 
     @property
     def variant(self) -> str:
@@ -102,7 +103,8 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
         state = dict(payload["state_dict"])
     except (KeyError, TypeError, ValueError) as err:
         raise UserError(f"{path} is a damaged policy checkpoint: {err}") from None
-    return Checkpoint(config, normalizer, state, payload.get("data_summary", {}), payload.get("train_summary", {}))
+    return Checkpoint(config, normalizer, state, payload.get("data_summary", {}), payload.get("train_summary", {}),
+                      path)
 
 
 def resolve_checkpoint(name: str | Path) -> Path:

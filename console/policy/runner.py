@@ -65,6 +65,7 @@ class PolicyRunner:
         if config is not None and config.threads:
             torch.set_num_threads(config.threads)
         self.checkpoint = checkpoint
+        self.name = checkpoint.path.name if checkpoint.path else checkpoint.config.variant  # for logs and the UI
         self.config = config or RunnerConfig()
         self.model = checkpoint.build_model()
         self.norm = checkpoint.normalizer

@@ -52,7 +52,7 @@ class TrainConfig:
     image_noise: float = 0.02
     held_out: int = 2  # episodes kept out for checkpoint selection
     clip_grad: float = 1.0  # max gradient norm; 0 = none
-    threads: int = 2
+    threads: int = 1  # measured: on a shared 2-core machine 2 threads were 3x slower than 1
     seed: int = 0
     resume_every_s: float = 20.0  # how often <out>.resume is rewritten (and after the last epoch)
 
@@ -256,8 +256,8 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
 
 
 def _resume_identity(identity: dict) -> dict:
-    """What must match to resume: everything but the number of epochs (a run may be extended)."""
-    tc = {k: v for k, v in identity["train_config"].items() if k != "epochs"}
+    """What must match to resume: all but the epoch count (a run may be extended) and machine settings."""
+    tc = {k: v for k, v in identity["train_config"].items() if k not in ("epochs", "threads", "resume_every_s")}
     return {**identity, "train_config": tc}
 
 

@@ -29,7 +29,7 @@ def test_round_trip_rebuilds_the_same_model(tmp_path):
     path = save_checkpoint(tmp_path / "models" / "p.pt", ck)
     assert not list(path.parent.glob("*.tmp"))
     back = load_checkpoint(path)
-    assert back.config == TINY and back.variant == "full"
+    assert back.config == TINY and back.variant == "full" and back.path == path
     assert back.data_summary == ck.data_summary and back.train_summary == {"epoch": 3}
     assert np.array_equal(back.normalizer.high["torque"], ck.normalizer.high["torque"])
     rebuilt = back.build_model()

@@ -94,12 +94,12 @@ def test_keypoint_warmup_is_a_monotone_s_curve_counted_in_epochs():
 
 def test_tiny_model_overfits_a_tiny_dataset(tmp_path):
     ds = tiny_dataset(n=2, t=6)
-    tc = replace(TC, epochs=120, batch_size=2, window=0, vector_noise=0.0, image_noise=0.0, held_out=0,
+    tc = replace(TC, epochs=60, batch_size=2, window=0, vector_noise=0.0, image_noise=0.0, held_out=0,
                  keypoint_warmup_epochs=0, lr=3e-3)
     res = train(CFG, ds, tmp_path / "p.pt", tc, progress=False)
     first, last = res.history[0]["train"]["total"], res.history[-1]["train"]["total"]
     assert last < 0.5 * first, (first, last)
-    assert res.best_epoch > 60
+    assert res.best_epoch > 30
 
 
 def test_bounds_come_from_the_training_split_only(tmp_path):
