@@ -554,7 +554,8 @@ class ControlLoop:
         run = s.autonomy
         rec = self.recorder
         return Snapshot(
-            tick=self._tick, t=t0, mode=s.mode, q=state.q, q_target=s.q_target, tau=state.tau,
+            tick=self._tick, t=t0, mode=s.mode, q=state.q,
+            q_target=s.q_target if s.q_target is not None else state.q, tau=state.tau,
             tactile=state.tactile, thumb_tips=self.model.thumb_tips(state.q),
             hand_targets=None if s.hand_targets is None else s.hand_targets.copy(),
             phase=state.truth.phase if state.truth is not None else s.marked_phase,
