@@ -7,7 +7,6 @@ environment map), so they exercise exactly the code users run.
 
 from __future__ import annotations
 
-import hmac
 import ipaddress
 import os
 import socket
@@ -60,11 +59,6 @@ def is_local(host: str) -> bool:
         return ipaddress.ip_address(host).is_loopback
     except ValueError:
         return False
-
-
-def check_passcode(given: str, expected: str) -> bool:
-    """Constant-time comparison, so response timing reveals nothing about the passcode."""
-    return hmac.compare_digest(given.encode(), expected.encode())
 
 
 def check_port_free(host: str, port: int) -> None:
@@ -145,7 +139,7 @@ class ConsoleApp:
         if not is_local(options.host) and not passcode:
             raise UserError(f"--host {options.host} exposes the robot to the network: set --passcode "
                             "(or CONSOLE_PASSCODE) so every browser must enter it")
-        self.passcode = passcode if not is_local(options.host) or passcode else None
+        self.passcode = passcode  # when set, every browser must enter it (console/ui/access.py)
         check_port_free(options.host, options.port)
         self.data_root = Path(options.data)
         self.model = RobotModel.load(options.urdf)

@@ -1,9 +1,10 @@
-"""The viser operator console: theme, shared 3D scene, per-client panels, and the render thread.
+"""The viser operator console: theme, access gate, per-client scene and panels, the render thread.
 
-Shared scene nodes (robot, camera, foot, keypoints) are drawn once for everyone. Every widget is
-built per client in ``on_client_connect``, because a shared widget broadcasts its new value to all
-browsers before any server-side check could refuse it (notes/viser.md §6). One render thread reads
-the latest snapshot and updates everything; no UI code ever touches the robot.
+Everything a browser sees is built for that client in ``on_client_connect`` (``client.scene``,
+``client.gui``): a shared widget broadcasts its new value to all browsers before any server-side
+check could refuse it (notes/viser.md §6), and a browser that has not entered the passcode must
+see nothing at all. One render thread reads the latest snapshot and updates every admitted
+client; no UI code touches the robot.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from viser.theme import TitlebarButton, TitlebarConfig, TitlebarImage
 
 from console.control import intents as I
 from console.control.snapshot import Mode, Snapshot
+from console.ui.access import PasscodeGate
 from console.ui.camera import CameraView, PromptPanel, compose_for
 from console.ui.context import UiContext
 from console.ui.robot_view import RobotView
@@ -32,17 +34,56 @@ WEBASSETS = Path(__file__).resolve().parents[2] / "webassets"
 BRAND = (110, 168, 255)
 
 
+class ClientScene:
+    """One browser's 3D view: the live robot, camera, sim scene, keypoints and hand targets."""
+
+    def __init__(self, ui: ConsoleUI, client: viser.ClientHandle):
+        services = ui.services
+        self.robot = RobotView(client, services.model)
+        self.camera = CameraView(ui.ctx, client, services.model, ui.image_size)
+        self.camera.on_pixel = ui.on_pixel
+        self.scene = SceneView3D(client, None) if services.has_scene else None
+        empty = (np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint8))
+        self.keypoints = client.scene.add_point_cloud("/keypoints", *empty, point_size=0.012, point_shape="circle")
+        self.hand_targets = client.scene.add_point_cloud("/hand_targets", *empty, point_size=0.015)
+
+    def update(self, snap: Snapshot, T_world_camera: np.ndarray, scene_view, keypoints, plane_image) -> None:
+        self.robot.update(snap.q)
+        self.camera.set_camera_pose(T_world_camera)
+        if self.scene is not None:
+            self.scene.update(scene_view)
+        _set_points(self.keypoints, keypoints)
+        targets = None
+        if snap.hand_targets is not None:
+            targets = (snap.hand_targets, np.array([[255, 210, 0]] * 2, np.uint8))
+        _set_points(self.hand_targets, targets)
+        if plane_image is not None:
+            self.camera.plane.image = plane_image
+
+
+def _set_points(cloud, points_colors) -> None:
+    if points_colors is None:
+        if len(cloud.points):
+            cloud.points = np.zeros((0, 3), np.float32)
+            cloud.colors = np.zeros((0, 3), np.uint8)
+        return
+    points, colors = points_colors
+    cloud.points = np.asarray(points, np.float32)
+    cloud.colors = np.asarray(colors, np.uint8)
+
+
 class ClientConsole:
-    """Everything one browser sees in its side panel."""
+    """Everything one admitted browser sees: its scene and its side panel."""
 
     def __init__(self, ui: ConsoleUI, client: viser.ClientHandle):
         self.client = client
-        ctx, services = ui.ctx, ui.ctx.services
+        ctx, services = ui.ctx, ui.services
+        self.scene = ClientScene(ui, client)
         self.status = StatusStrip(ctx, client)
         self.panels: dict[str, object] = {}
         tabs = client.gui.add_tab_group()
         with tabs.add_tab("Prompt", icon="pointer"):
-            self.prompt = PromptPanel(ctx, client, ui.camera)
+            self.prompt = PromptPanel(ctx, client, self.scene.camera)
         with tabs.add_tab("Teleop", icon="arrows-move"):
             self.teleop = TeleopPanel(ctx, client, services.config.teleop.step_choices_m,
                                       services.config.teleop.step_m)
@@ -76,25 +117,17 @@ class ConsoleUI:
     def __init__(self, server: viser.ViserServer, services, image_size: tuple[int, int]):
         self.server = server
         self.services = services
+        self.image_size = image_size  # (H, W) of the camera
         cfg = services.config.ui
         self.ctx = UiContext(server, services.loop, services.roles, services)
         self._configure_theme(cfg.environment_map)
-        model = services.model
-        self.robot = RobotView(server, model)
-        self.camera = CameraView(self.ctx, model, image_size)
-        self.camera.on_pixel = self._on_pixel
-        self.keypoints = server.scene.add_point_cloud(
-            "/keypoints", np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint8), point_size=0.012,
-            point_shape="circle")
-        self.hand_targets = server.scene.add_point_cloud(
-            "/hand_targets", np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint8), point_size=0.015)
-        self.scene_view = SceneView3D(server, services.scene_view) if services.has_scene else None
+        self.gate = PasscodeGate(services.passcode) if services.passcode else None
         self.clients: dict[int, ClientConsole] = {}
         self._clients_lock = threading.Lock()
         server.on_client_connect(self._connect)
         server.on_client_disconnect(self._disconnect)
-        server.initial_camera.position = (1.9, -1.3, 1.5)
-        server.initial_camera.look_at = (0.45, 0.0, 0.7)
+        server.initial_camera.position = (1.6, -1.6, 1.45)
+        server.initial_camera.look_at = (0.4, 0.0, 0.65)
         self._halt = threading.Event()
         self._plane_period = 1.0 / cfg.camera_plane_hz
         self._period = 1.0 / cfg.publish_hz
@@ -105,17 +138,15 @@ class ConsoleUI:
 
     def _configure_theme(self, environment_map: bool) -> None:
         logo = "data:image/svg+xml;base64," + base64.b64encode((WEBASSETS / "logo.svg").read_bytes()).decode()
-        help_href = "https://localhost/help"  # replaced below when the help page is served
         buttons = ()
         help_page = WEBASSETS / "help.html"
         if help_page.exists():
-            help_href = "data:text/html;base64," + base64.b64encode(help_page.read_bytes()).decode()
-            buttons = (TitlebarButton(text="Operator help", icon="Description", href=help_href),)
+            href = "data:text/html;base64," + base64.b64encode(help_page.read_bytes()).decode()
+            buttons = (TitlebarButton(text="Operator help", icon="Description", href=href),)
         self.server.gui.configure_theme(
             titlebar_content=TitlebarConfig(buttons=buttons, image=TitlebarImage(
                 image_url_light=logo, image_url_dark=logo, image_alt="Dressing Console", href=None)),
-            control_layout="fixed", control_width="large", dark_mode=True, show_logo=False,
-            show_share_button=False, brand_color=BRAND)
+            control_width="large", dark_mode=True, show_logo=False, show_share_button=False, brand_color=BRAND)
         scene = self.server.scene
         if not environment_map:
             scene.configure_environment_map(None)
@@ -123,6 +154,12 @@ class ConsoleUI:
         scene.add_grid("/floor", width=3.0, height=3.0, cell_size=0.1, position=(0.4, 0.0, 0.0))
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        if self.gate is not None:
+            self.gate.ask(client, on_admit=self._admit)
+        else:
+            self._admit(client)
+
+    def _admit(self, client: viser.ClientHandle) -> None:
         became = self.ctx.roles.connect(client.client_id)
         console = ClientConsole(self, client)
         with self._clients_lock:
@@ -130,9 +167,13 @@ class ConsoleUI:
         self.ctx.write_log(f"client {client.client_id} connected ({'controller' if became else 'observer'})")
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
-        was_controller = self.ctx.roles.controller == client.client_id
+        if self.gate is not None:
+            self.gate.forget(client.client_id)
         with self._clients_lock:
-            self.clients.pop(client.client_id, None)
+            admitted = self.clients.pop(client.client_id, None) is not None
+        if not admitted:
+            return
+        was_controller = self.ctx.roles.controller == client.client_id
         new = self.ctx.roles.disconnect(client.client_id)
         self.ctx.write_log(f"client {client.client_id} left")
         snap = self.ctx.latest()
@@ -144,7 +185,8 @@ class ConsoleUI:
         if new is not None:
             self.ctx.notify_all("Control handed over", f"client {new} now controls")
 
-    def _on_pixel(self, client, client_id: int | None, u: float, v: float, positive: bool) -> None:
+    def on_pixel(self, client, client_id: int | None, u: float, v: float, positive: bool) -> None:
+        """A click on the camera image: a prompt point for the client's selected object."""
         if not self.ctx.controls(client_id):
             self.ctx.notify(client, "Not allowed", "you are observing: request control first", "red")
             return
@@ -163,27 +205,20 @@ class ConsoleUI:
                 continue
             last_tick = snap.tick
             start = time.perf_counter()
+            plane = time.monotonic() - last_plane >= self._plane_period
+            if plane:
+                last_plane = time.monotonic()
             try:
-                self._render(snap, plane=time.monotonic() - last_plane >= self._plane_period)
+                self._render(snap, plane)
             except Exception as err:  # never let a rendering bug kill the thread
                 self.ctx.write_log(f"render error: {type(err).__name__}: {err}")
-            if time.monotonic() - last_plane >= self._plane_period:
-                last_plane = time.monotonic()
             self._halt.wait(max(0.0, self._period - (time.perf_counter() - start)))
 
     def _render(self, snap: Snapshot, plane: bool) -> None:
-        model = self.services.model
-        self.robot.update(snap.q)
-        self.camera.set_camera_pose(model.camera_pose(snap.q))
-        if self.scene_view is not None:
-            self.scene_view.update(snap)
-        self._draw_keypoints(snap)
-        if snap.hand_targets is not None:
-            self.hand_targets.points = snap.hand_targets.astype(np.float32)
-            self.hand_targets.colors = np.array([[255, 210, 0]] * 2, np.uint8)
-        elif len(self.hand_targets.points):
-            self.hand_targets.points = np.zeros((0, 3), np.float32)
-            self.hand_targets.colors = np.zeros((0, 3), np.uint8)
+        services = self.services
+        T_world_camera = services.model.camera_pose(snap.q)
+        scene_view = services.scene_view() if services.has_scene else None
+        keypoints = self._keypoints(snap)
         with self._clients_lock:
             consoles = list(self.clients.values())
         images: dict = {}
@@ -191,24 +226,17 @@ class ConsoleUI:
             options = console.prompt.options()
             if options not in images:
                 images[options] = compose_for(options, snap)
-            console.update(snap, images[options])
-        if plane and consoles:
-            controller = self.clients.get(snap.controller_id) or consoles[0]
-            image = images.get(controller.prompt.options())
-            if image is not None:
-                self.camera.plane.image = image
+            image = images[options]
+            console.scene.update(snap, T_world_camera, scene_view, keypoints, image if plane else None)
+            console.update(snap, image)
 
-    def _draw_keypoints(self, snap: Snapshot) -> None:
+    def _keypoints(self, snap: Snapshot):
         points = self.services.keypoints_3d(snap)
         if points is None:
-            if len(self.keypoints.points):
-                self.keypoints.points = np.zeros((0, 3), np.float32)
-                self.keypoints.colors = np.zeros((0, 3), np.uint8)
-            return
+            return None
         now, nxt = points
-        self.keypoints.points = np.concatenate([now, nxt]).astype(np.float32)
-        self.keypoints.colors = np.concatenate([
-            np.tile([[40, 120, 255]], (len(now), 1)), np.tile([[255, 40, 40]], (len(nxt), 1))]).astype(np.uint8)
+        colors = np.concatenate([np.tile([[40, 120, 255]], (len(now), 1)), np.tile([[255, 40, 40]], (len(nxt), 1))])
+        return np.concatenate([now, nxt]), colors
 
     def stop(self) -> None:
         self._halt.set()

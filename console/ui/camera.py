@@ -45,9 +45,9 @@ def pixel_from_ray(origin, direction, T_world_plane: np.ndarray, plane_size: tup
 
 
 class CameraView:
-    """The shared 3D parts: camera frame, frustum, clickable image plane."""
+    """One client's 3D camera parts: camera frame, frustum, clickable image plane."""
 
-    def __init__(self, ctx: UiContext, model, image_size: tuple[int, int]):
+    def __init__(self, ctx: UiContext, target, model, image_size: tuple[int, int]):
         self.ctx, self.model = ctx, model
         self.image_size = image_size  # (H, W)
         h, w = image_size
@@ -55,7 +55,7 @@ class CameraView:
         self.fy = K[1, 1]
         self.vfov = 2 * np.arctan(h / (2 * K[1, 1]))
         self.plane_size = (PLANE_DEPTH * w / K[0, 0], PLANE_DEPTH * h / K[1, 1])
-        scene = ctx.server.scene
+        scene = target.scene
         self.frame = scene.add_frame("/camera", show_axes=False)
         scene.add_camera_frustum("/camera/frustum", fov=float(self.vfov), aspect=w / h, scale=0.08,
                                  color=(110, 168, 255))

@@ -29,14 +29,16 @@ def _axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 class RobotView:
-    """One robot in the scene (the live one, or a ghost for replay), updated from joint vectors."""
+    """One robot in the scene (the live one, or a ghost for replay), updated from joint vectors.
 
-    def __init__(self, server: viser.ViserServer, model: RobotModel, root: str = "/robot",
+    ``target`` is the server (everyone sees it) or one client (only that browser does)."""
+
+    def __init__(self, target: viser.ViserServer | viser.ClientHandle, model: RobotModel, root: str = "/robot",
                  color: tuple[float, float, float, float] | None = None, eps: float = 1e-4):
         self.model = model
-        self.root = server.scene.add_frame(root, show_axes=False)
+        self.root = target.scene.add_frame(root, show_axes=False)
         # The shared yourdfpy URDF is only read here (update_cfg, which mutates it, is never called).
-        self._viser_urdf = ViserUrdf(server, model.urdf, root_node_name=root, load_meshes=True,
+        self._viser_urdf = ViserUrdf(target, model.urdf, root_node_name=root, load_meshes=True,
                                      load_collision_meshes=False, mesh_color_override=color)
         self._eps = eps
         self._joints = []

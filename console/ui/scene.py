@@ -27,13 +27,13 @@ def _unit_mesh(kind: str) -> trimesh.Trimesh:
 
 
 class SceneView3D:
-    """Shared 3D nodes for the sim scene; ``update`` is called by the render thread."""
+    """One client's 3D nodes for the sim scene; ``update`` is called by the render thread."""
 
-    def __init__(self, server: viser.ViserServer, view_source):
-        self.server = server
+    def __init__(self, target, view_source):
+        self.target = target
         self.view_source = view_source  # () -> console.sim.robot.SceneView | None
         self._nodes: dict[str, tuple[viser.MeshHandle, tuple]] = {}
-        self.label = server.scene.add_label("/scene/label", "", position=(0.55, -0.25, 0.75))
+        self.label = target.scene.add_label("/scene/label", "", position=(0.55, -0.25, 0.75))
 
     def _shape(self, name: str, shape, opacity: float | None = None) -> None:
         key = (shape.kind, shape.rgb, opacity)
@@ -42,7 +42,7 @@ class SceneView3D:
             if node is not None:
                 node[0].remove()
             mesh = _unit_mesh(shape.kind)
-            handle = self.server.scene.add_mesh_simple(
+            handle = self.target.scene.add_mesh_simple(
                 f"/scene/{name}", mesh.vertices, mesh.faces, color=tuple(int(c * 255) for c in shape.rgb),
                 opacity=opacity, side="double" if shape.kind in ("tube", "ellipsoid_open") else "front",
                 cast_shadow=False, receive_shadow=False)
@@ -55,8 +55,7 @@ class SceneView3D:
         if not handle.visible:
             handle.visible = True
 
-    def update(self, snap: Snapshot) -> None:
-        view = self.view_source()
+    def update(self, view) -> None:
         if view is None:
             return
         seen = set()

@@ -1,0 +1,37 @@
+"""A console with a passcode shows nothing before it is entered; wrong ones are refused and rate-limited."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.e2e.conftest import wait_for
+
+pytestmark = pytest.mark.e2e
+
+PASSCODE_INPUT = ("xpath=//label[normalize-space()='Passcode']/ancestor::div"
+                  "[contains(@class,'mantine-Flex-root')][1]//input")
+
+
+def test_passcode_gate(console_factory, open_page):
+    app = console_factory(passcode="blue-sock-7")
+    page = open_page(app, wait_button="Enter", smooth=False)
+    assert page.get_by_role("button", name="STOP").count() == 0, "nothing is shown before the passcode"
+    assert app.ui.clients == {} and app.roles.controller is None
+    field = page.locator(PASSCODE_INPUT)
+    for guess in ("red-sock", "green-sock"):
+        field.fill(guess)
+        page.get_by_role("button", name="Enter").click()
+        page.get_by_text("wrong passcode").first.wait_for()
+    field.fill("blue-sock")
+    page.get_by_role("button", name="Enter").click()
+    page.get_by_text("locked for 5 s").first.wait_for()
+    field.fill("blue-sock-7")
+    page.get_by_role("button", name="Enter").click()
+    page.get_by_text("too many wrong passcodes").first.wait_for()
+    assert app.ui.clients == {}, "the right passcode is refused while locked out"
+
+    app.ui.gate.forget(page.client_id)  # as after the lockout expires (tested with a clock in unit tests)
+    field.fill("blue-sock-7")
+    page.get_by_role("button", name="Enter").click()
+    page.get_by_role("button", name="STOP", exact=True).wait_for()
+    wait_for(lambda: app.roles.controller == page.client_id)
