@@ -5,8 +5,8 @@ spatial softmax turns the position logits into k keypoints (x, y, z); torque and
 SK attention; bottom LSTMs per modality (keypoints, angles, torques, tactile) under a union LSTM carry
 the state; heads predict the next keypoints, angles, torques and tactile; per-object decoders draw the
 next image from heatmaps of the predicted keypoints times the current features. All inputs and
-targets are in [0, 1] (see ``console.policy.data``). The same ``step`` serves training (over a window
-of steps) and the online runner, so the two cannot drift apart.
+targets are in [0, 1] (see ``console.policy.data``). ``step`` serves the runner and ``forward_window``
+training; both are built from the same layer calls and tested to agree.
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ class StepOutput(NamedTuple):
 
 
 class PolicyModel(nn.Module):
-    """The network; ``step`` is the only forward pass."""
+    """The network: ``step`` (one tick, online) and ``forward_window`` (training) share every layer and agree."""
 
     def __init__(self, config: PolicyConfig):
         super().__init__()

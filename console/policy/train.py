@@ -5,6 +5,13 @@ Memory and time on a CPU: full BPTT over 210 steps keeps every step's conv activ
 per sample-step at 64 px), so batch 12 x 210 would need ~25 GB. We cut each sequence into windows of
 ``window`` steps; the LSTM state is carried across windows and detached, so memory is bounded by one
 window (batch x window sample-steps) and each window is one Adam step (more updates per epoch).
+Within a window only the LSTM cells run step by step (``PolicyModel.forward_window``).
+
+Measured on the shared 2-core development machine (other jobs running, so pessimistic): one window
+of batch 5 x 30 steps (forward, backward, Adam) takes 0.34 s for ``default`` and 4.6 s for ``paper``
+(1 thread, load ~4); an epoch of 10 training episodes is 14 windows plus a held-out pass. So
+``paper`` needs ~65 s per epoch here, ~7.5 days for its 10,000 epochs: it is for a GPU. ``default``
+(32 px, 8/16 channels, 200 epochs) is 6-12 s per epoch, 20-40 minutes, peak RSS about 2 GB.
 """
 
 from __future__ import annotations
@@ -60,7 +67,7 @@ class TrainConfig:
 PRESETS: dict[str, tuple[PolicyConfig, TrainConfig]] = {
     # The paper's network and schedule (10,000 epochs; full BPTT fits a GPU, not this CPU).
     "paper": (PolicyConfig(), TrainConfig()),
-    # Measured to fit 2 CPU cores, 30 min, < 6 GB on 12 demos x 210 steps (see the report in README).
+    # Sized for 2 CPU cores, ~30 min, < 6 GB on 12 demos x 210 steps (measurements in the module docstring).
     "default": (PolicyConfig(image_size=32, channels=(8, 16)),
                 TrainConfig(epochs=200, batch_size=5, window=30, keypoint_warmup_epochs=20)),
     # Seconds, for tests and smoke runs.
