@@ -169,7 +169,11 @@ class GamepadBridge:
                 self._last_error = str(err)
                 self.ctx.write_log(f"client {event.client_id}: {err}")
             return
-        self.handle(report, event.client_id)
+        try:
+            self.handle(report, event.client_id)
+        except Exception as err:  # a bug here must not pass silently, nor kill viser's event loop
+            self.ctx.write_log(f"gamepad bridge error: {type(err).__name__}: {err}")
+            self.ctx.notify(self.client, "Gamepad error", str(err), color="red")
 
     def handle(self, report: PadReport, client_id: int | None) -> GamepadCommand | None:
         """Apply one report from ``client_id``; returns what the mapper made of it (None: no pad)."""
