@@ -1,6 +1,6 @@
 """The ``builtin`` segmenter: click-seeded colour segmentation and tracking, no model, a few ms per frame.
 
-Per object, a colour histogram (RGB, ``bins`` levels per channel, smoothed) against a background
+Per object, a colour histogram (chromaticity and brightness, smoothed) against a background
 histogram gives each pixel a probability; masks are the confident pixels connected to the clicks
 (frame of the prompt) or to the previous mask (tracking). Why it holds up:
 
@@ -31,7 +31,9 @@ from console.robot.state import OBJECTS, SceneTruth
 
 @dataclass(frozen=True, kw_only=True)
 class BuiltinConfig:
-    bins: int = 16  # histogram levels per RGB channel (a power of two <= 64)
+    chroma_bins: int = 32  # histogram levels per chromaticity axis (r/sum, g/sum; a power of two)
+    value_bins: int = 8  # histogram levels of brightness (shading changes it, not the chromaticity)
+    flood_value_factor: float = 4.0  # brightness may step this many times the chroma tolerance (shading)
     flood_tolerances: tuple[int, ...] = (4, 6, 9, 13, 18, 24)  # RGB steps between neighbours, tried in turn
     flood_growth: float = 1.4  # a fill that grows more than this from one tolerance to the next leaked
     refine_px: float = 2.0  # how far colour may extend the flood region on the prompt frame
@@ -45,6 +47,9 @@ class BuiltinConfig:
     still_tolerance: float = 12.0  # summed RGB change under which a pixel keeps its previous label
     memory_frames: int = 40  # frames the last well-seen extent of an occluded object is kept
     min_probability: float = 0.5
+    still_objects_only: bool = False  # True: only object labels stick to unchanged pixels
+    min_area_px: float = 3.0  # a mask smaller than this (px at 128 px width) is noise: dropped
+    reacquire_px: float = 6.0  # smallest region (px at 128 px width) that re-finds a lost object
 
 
 def _smooth3(h: np.ndarray) -> np.ndarray:
@@ -69,6 +74,7 @@ class _Track:
         self.memory_area = 0
         self.memory_age = 0
         self.prompt: ObjectPrompt | None = None
+        self.anchor = np.zeros(nbins, np.float32)  # P(object | colour) as seen on the prompt frame
 
 
 class BuiltinSegmenter(Segmenter):
@@ -77,34 +83,56 @@ class BuiltinSegmenter(Segmenter):
 
     def __init__(self, config: BuiltinConfig | None = None) -> None:
         self.config = c = config or BuiltinConfig()
-        if c.bins not in (4, 8, 16, 32, 64):
-            raise ValueError(f"bins must be a power of two in 4..64, got {c.bins}")
-        self._shift = 8 - int(np.log2(c.bins))
-        self._nbins = c.bins ** 3
+        for n in (c.chroma_bins, c.value_bins):
+            if n not in (2, 4, 8, 16, 32, 64, 128):
+                raise ValueError(f"histogram bins must be a power of two in 2..128, got {n}")
+        self._cshift = 8 - int(np.log2(c.chroma_bins))
+        self._vshift = 8 - int(np.log2(c.value_bins))
+        self._shape = (c.chroma_bins, c.chroma_bins, c.value_bins)
+        self._nbins = c.chroma_bins ** 2 * c.value_bins
         self.reset()
 
     # ---- colour model ----------------------------------------------------------------------------
+    @staticmethod
+    def features(rgb: np.ndarray) -> np.ndarray:
+        """(H, W, 3) uint8: chromaticity r/sum and g/sum (x 1.5 x 255) and brightness sum/3.
+
+        Lambert shading scales a surface's RGB, so its chromaticity stays put while brightness moves:
+        one object is one tight cluster in the first two channels. Near-black pixels get grey.
+        """
+        x = rgb.astype(np.float32)
+        total = x.sum(axis=2)
+        inv = np.where(total > 24.0, 1.0 / np.maximum(total, 1.0), 0.0)
+        f = np.empty(rgb.shape, np.uint8)
+        f[..., 0] = np.clip(np.where(inv > 0, x[..., 0] * inv, 1 / 3) * 382.5, 0, 255)
+        f[..., 1] = np.clip(np.where(inv > 0, x[..., 1] * inv, 1 / 3) * 382.5, 0, 255)
+        f[..., 2] = total * (1.0 / 3.0)
+        return f
+
     def _quantise(self, rgb: np.ndarray) -> np.ndarray:
-        q = (rgb >> self._shift).astype(np.int32)
-        b = self.config.bins
-        return (q[..., 0] * b + q[..., 1]) * b + q[..., 2]
+        f = self.features(rgb)
+        self._feat = f
+        c, v = self.config.chroma_bins, self.config.value_bins
+        return ((f[..., 0] >> self._cshift).astype(np.int32) * c + (f[..., 1] >> self._cshift)) * v + (
+            f[..., 2] >> self._vshift)
 
     def _density(self, idx: np.ndarray, mask: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
         h = np.bincount(idx[mask], weights=None if weights is None else weights[mask],
                         minlength=self._nbins).astype(np.float32)
-        b = self.config.bins
-        h = _smooth3(h.reshape(b, b, b)).reshape(-1)
+        h = _smooth3(h.reshape(self._shape)).reshape(-1)
         s = h.sum()
         return h / s if s > 0 else h
 
     def _probability(self, k: int, idx: np.ndarray) -> np.ndarray:
         """P(object k | colour) per pixel: the object's density against its surroundings' (a ring around
         it), the whole background's (damped) and the other objects'."""
+        return self._lut(k)[idx]
+
+    def _lut(self, k: int) -> np.ndarray:
         t = self._tracks[k]
         others = [o.hist for j, o in enumerate(self._tracks) if j != k and o.prompt is not None]
         bg = np.maximum.reduce([t.ring_hist, self.config.global_weight * self._bg_hist, *others])
-        lut = t.hist / (t.hist + bg + 1e-6)
-        return lut[idx]
+        return t.hist / (t.hist + bg + 1e-6)
 
     def _ring(self, mask: np.ndarray) -> np.ndarray:
         return self._dilate(mask, self.config.ring_px) & ~self._dilate(mask, 1)
@@ -165,7 +193,7 @@ class BuiltinSegmenter(Segmenter):
             if p.has_positive:
                 self._tracks[k].prompt = p
         seeds = {k: self._seed_region(rgb, prompts.objects[k]) for k in changed if prompts.objects[k].has_positive}
-        # Background density: everything not seeded or tracked, plus the colours under negative clicks.
+        # Background density: everything not seeded or tracked.
         claimed = np.zeros(size, bool)
         for k, t in enumerate(self._tracks):
             if k in seeds:
@@ -173,10 +201,6 @@ class BuiltinSegmenter(Segmenter):
             elif t.mask is not None:
                 claimed |= self._dilate(t.mask, 1)
         bg = self._density(idx, ~claimed)
-        neg_pts = [q for p in prompts.objects for q in p.points if not q.positive]
-        if neg_pts:
-            nd = self._density(idx, self._point_mask(size, neg_pts))
-            bg = np.maximum(bg, nd * (bg.max() / max(nd.max(), 1e-9)))
         self._bg_hist = bg
         for k, region in seeds.items():
             self._tracks[k].hist = self._density(idx, region)
@@ -196,6 +220,7 @@ class BuiltinSegmenter(Segmenter):
         for k, region in seeds.items():
             t = self._tracks[k]
             t.ring_hist = np.maximum(self._density(idx, self._ring(region)), t.ring_hist * 0.5)
+            t.anchor = self._lut(k)
             t.mask = region
             t.memory, t.memory_area, t.memory_age = region, int(region.sum()), 0
         return self._finish(rgb, idx, learn=False)
@@ -218,9 +243,22 @@ class BuiltinSegmenter(Segmenter):
         for q in pos:
             region |= self._flood(rgb, q.u, q.v, stop)
         region &= self._box_mask(p, size)
+        if stop is not None and (region & stop).any():
+            region = self._split(region, self._point_mask(size, pos), stop)
         return (region | self._point_mask(size, pos)) & ~self._point_mask(size, neg)
 
-    def _flood(self, rgb: np.ndarray, u: float, v: float, stop: np.ndarray | None = None) -> np.ndarray:
+    def _split(self, region: np.ndarray, pos: np.ndarray, neg: np.ndarray) -> np.ndarray:
+        """The part of ``region`` that a watershed on the image gives to the positive clicks, not the
+        negative ones (the split follows the strongest edge between them)."""
+        markers = np.zeros(region.shape, np.int32)
+        markers[~region] = 3
+        markers[pos & region] = 1
+        markers[neg] = 2
+        cv2.watershed(np.ascontiguousarray(self._feat), markers)
+        return markers == 1
+
+    def _flood(self, rgb: np.ndarray, u: float, v: float, stop: np.ndarray | None = None,
+               max_tolerance: float = np.inf) -> np.ndarray:
         """Flood fill from (u, v) with the largest neighbour tolerance before the region suddenly balloons
         or reaches a ``stop`` pixel (a negative click).
 
@@ -229,18 +267,28 @@ class BuiltinSegmenter(Segmenter):
         from one tolerance to the next, and the fill stops before it.
         """
         h, w = rgb.shape[:2]
-        best, best_area, settled = None, 0, False
+        best, best_area, settled = np.zeros((h, w), bool), 0, False
         for tol in self.config.flood_tolerances:
+            if tol > max_tolerance:
+                break
             ff = np.zeros((h + 2, w + 2), np.uint8)
-            cv2.floodFill(rgb, ff, (int(u), int(v)), 0, (tol,) * 3, (tol,) * 3,
+            tols = (tol, tol, tol * self.config.flood_value_factor)
+            cv2.floodFill(self._feat, ff, (int(u), int(v)), 0, tols, tols,
                           8 | cv2.FLOODFILL_MASK_ONLY | (255 << 8))
             region = ff[1:-1, 1:-1] > 0
             area = int(region.sum())
-            if best is not None:
-                if (stop is not None and (region & stop).any()) or area > 0.6 * h * w:
+            if stop is not None and (region & stop).any():
+                # Never fill up to a negative click; if even the tightest fill reaches it, keep that
+                # fill and let the caller split it between the clicks.
+                return best if best_area > 0 else region
+            if best_area > 0:
+                if area > 0.6 * h * w:
                     break
                 # Only once the fill has settled (the object's extent) does a jump mean a leak.
                 if settled and area > self.config.flood_growth * best_area:
+                    break
+                # Not settled yet (steep shading), but ballooning into a large part of the image.
+                if area > 3.0 * best_area and area > 0.05 * h * w:
                     break
                 settled = settled or area <= 1.1 * best_area
             best, best_area = region, area
@@ -286,14 +334,29 @@ class BuiltinSegmenter(Segmenter):
             better = prob > best_p
             label[better] = k
             best_p[better] = prob[better]
-        label = np.where(still, self._prev_label, label)
+        keep = still & (self._prev_label >= 0) if self.config.still_objects_only else still
+        label = np.where(keep, self._prev_label, label)
         for k, t in enumerate(self._tracks):
             if t.prompt is None or t.mask is None:
                 continue
             prior = t.mask if t.memory is None else (t.mask | t.memory)
             cand = (label == k) & self._dilate(prior, c.gate_px)
             t.mask = self._components_touching(cand, self._dilate(prior, 1))
+            if not t.mask.any():  # lost (left the view, hidden): look for it anywhere
+                t.mask = self._reacquire((label == k) & ~like_bg)
+            if t.mask.sum() < c.min_area_px * (self._width / 128.0) ** 2:
+                t.mask = np.zeros_like(t.mask)
         return self._finish(rgb, idx, learn=True)
+
+    def _reacquire(self, cand: np.ndarray) -> np.ndarray:
+        """The largest object-coloured region that is not remembered background, if big enough."""
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(cand.astype(np.uint8), connectivity=8)
+        if n <= 1:
+            return np.zeros_like(cand)
+        best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        if stats[best, cv2.CC_STAT_AREA] < self.config.reacquire_px * (self._width / 128.0) ** 2:
+            return np.zeros_like(cand)
+        return labels == best
 
     def _finish(self, rgb: np.ndarray, idx: np.ndarray, learn: bool) -> Masks:
         """Update colour models, occlusion memory and the per-pixel memories; package the masks."""
@@ -312,7 +375,10 @@ class BuiltinSegmenter(Segmenter):
             label[t.mask] = k
             area = int(t.mask.sum())
             if learn and area > 0:
-                t.hist = (1 - c.learn_rate) * t.hist + c.learn_rate * self._density(idx, t.mask)
+                # Learn only colours the prompt frame's model also accepts: no drift into an occluder.
+                trusted = t.mask & (t.anchor[idx] > c.min_probability)
+                if trusted.any():
+                    t.hist = (1 - c.learn_rate) * t.hist + c.learn_rate * self._density(idx, trusted)
                 t.ring_hist = (1 - c.bg_learn_rate) * t.ring_hist + c.bg_learn_rate * self._density(
                     idx, self._ring(t.mask) & ~union_all)
             # The occlusion memory is the last extent seen at (nearly) full size; it is refreshed while

@@ -78,11 +78,12 @@ def auto_prompt(segmenter: Segmenter, rgb: np.ndarray, truth: np.ndarray, max_po
 
 @dataclass(frozen=True)
 class EpisodeIoU:
-    """IoU of a segmenter against the truth over one episode (prompted on its first frame)."""
+    """IoU of a segmenter against the truth over one episode, from the frame it was prompted on."""
 
-    per_frame: np.ndarray  # (T, 2) float IoU per frame and object (OBJECTS order)
-    prompts: PromptSet  # the clicks given on frame 0
-    track_ms: np.ndarray  # (T - 1,) wall ms of each ``track`` call
+    per_frame: np.ndarray  # (T', 2) float IoU per scored frame and object (OBJECTS order)
+    prompts: PromptSet  # the clicks given on the prompt frame
+    prompt_frame: int  # index of the prompt frame in the episode; frames before it are not scored
+    track_ms: np.ndarray  # (T' - 1,) wall ms of each ``track`` call
 
     @property
     def mean(self) -> float:
@@ -98,20 +99,29 @@ class EpisodeIoU:
 
 
 def evaluate_episode(segmenter: Segmenter, frames: Iterable[tuple[np.ndarray, np.ndarray]],
-                     max_positive: int = 2, max_negative: int = 1) -> EpisodeIoU:
-    """Prompt on the first (rgb, object_ids) frame with ``auto_prompt``, track the rest, score each frame."""
+                     max_positive: int = 2, max_negative: int = 1, min_prompt_px: float = 40.0) -> EpisodeIoU:
+    """Prompt with ``auto_prompt``, track to the end, score every frame from the prompt frame on.
+
+    Like an operator, the clicks go on the first frame where every object is in clear view: at least
+    ``min_prompt_px`` pixels (at 128 px image width, scaled with the image area). Until then the
+    pipeline shows no masks by design, so those frames are not scored.
+    """
     segmenter.reset()
     rows, times = [], []
-    prompts = None
-    for rgb, ids in frames:
+    prompts, start = None, -1
+    for i, (rgb, ids) in enumerate(frames):
         truth = oracle_masks(ids)
         if prompts is None:
+            need = min_prompt_px * (rgb.shape[1] / 128.0) ** 2
+            if truth.reshape(len(OBJECTS), -1).sum(axis=1).min() < need:
+                continue
             prompts, pred = auto_prompt(segmenter, rgb, truth, max_positive, max_negative)
+            start = i
         else:
             t0 = time.perf_counter()
             pred = segmenter.track(rgb).masks
             times.append((time.perf_counter() - t0) * 1e3)
         rows.append([iou(pred[k], truth[k]) for k in range(len(OBJECTS))])
     if prompts is None:
-        raise ValueError("evaluate_episode needs at least one frame")
-    return EpisodeIoU(np.asarray(rows, float), prompts, np.asarray(times, float))
+        raise ValueError("no frame shows every object clearly enough to prompt on")
+    return EpisodeIoU(np.asarray(rows, float), prompts, start, np.asarray(times, float))

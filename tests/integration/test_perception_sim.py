@@ -25,7 +25,8 @@ def builtin_iou(model, background):
     result = evaluate_episode(BuiltinSegmenter(), [(rgb, ids) for rgb, ids, _ in frames])
     for rows in result.prompts.to_json().values():  # at most 2 positive + 1 negative clicks per object
         assert sum(r[2] for r in rows) <= 2 and sum(1 - r[2] for r in rows) <= 1
-    assert result.per_frame.shape == (len(frames), 2)
+    assert result.prompt_frame < 30  # the operator clicks early: both objects are in view within 1.5 s
+    assert result.per_frame.shape == (len(frames) - result.prompt_frame, 2)
     return result
 
 
