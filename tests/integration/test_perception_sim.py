@@ -10,7 +10,6 @@ from console.perception.evaluation import auto_prompt, evaluate_episode
 from console.perception.oracle import oracle_masks
 from console.perception.pipeline import PerceptionPipeline
 from console.robot.state import Phase, SceneTruth
-from console.sim.scene import UNKNOWN_BACKGROUNDS
 
 
 @pytest.fixture(scope="module")
@@ -36,10 +35,11 @@ def test_builtin_follows_the_oracle_on_the_known_background(model):
 
 
 def test_builtin_follows_the_oracle_on_unknown_backgrounds(model):
-    """Some have sock-coloured stripes or skin-coloured patches that touch the objects."""
-    means = {name: builtin_iou(model, name).mean for name in UNKNOWN_BACKGROUNDS}
+    """Sock-coloured stripes (unknown_3) and skin-coloured noise (unknown_4) touch the objects: the two
+    hardest kinds; ``bench perception`` reports all six."""
+    means = {name: builtin_iou(model, name).mean for name in ("unknown_3", "unknown_4")}
     assert np.mean(list(means.values())) >= 0.85, means
-    assert min(means.values()) >= 0.70, means  # no background where tracking is lost for good
+    assert min(means.values()) >= 0.75, means  # tracking is not lost for good on either
 
 
 def test_pipeline_on_sim_frames_gives_masked_relative_inverse_depth(model):
