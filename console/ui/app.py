@@ -16,13 +16,14 @@ from pathlib import Path
 
 import numpy as np
 import viser
-from viser.theme import TitlebarButton, TitlebarConfig, TitlebarImage
+from viser.theme import TitlebarConfig, TitlebarImage
 
 from console.control import intents as I
 from console.control.snapshot import Mode, Snapshot
 from console.ui.access import PasscodeGate
 from console.ui.camera import CameraView, PromptPanel, compose_for
 from console.ui.context import UiContext
+from console.ui.gamepad_bridge import GamepadBridge
 from console.ui.robot_view import RobotView
 from console.ui.run import RunPanel
 from console.ui.scene import ScenePanel, SceneView3D
@@ -87,17 +88,18 @@ class ClientConsole:
         with tabs.add_tab("Teleop", icon="arrows-move"):
             self.teleop = TeleopPanel(ctx, client, services.config.teleop.step_choices_m,
                                       services.config.teleop.step_m)
+            self.gamepad = GamepadBridge(ctx, client, self.teleop)
         with tabs.add_tab("Run", icon="robot"):
             self.panels["Run"] = RunPanel(ctx, client)
         if services.has_scene:
             with tabs.add_tab("Scene", icon="shoe"):
                 self.panels["Scene"] = ScenePanel(ctx, client)
         with tabs.add_tab("System", icon="settings"):
-            self.system = SystemPanel(ctx, client, services.facts())
+            self.system = SystemPanel(ctx, client, services.facts(), WEBASSETS / "help.html")
         self._controlling: bool | None = None
 
     def all_panels(self):
-        return [self.prompt, self.teleop, *self.panels.values(), self.system]
+        return [self.prompt, self.teleop, self.gamepad, *self.panels.values(), self.system]
 
     def update(self, snap: Snapshot, image: np.ndarray | None) -> None:
         controlling = snap.controller_id == self.client.client_id
@@ -138,13 +140,8 @@ class ConsoleUI:
 
     def _configure_theme(self, environment_map: bool) -> None:
         logo = "data:image/svg+xml;base64," + base64.b64encode((WEBASSETS / "logo.svg").read_bytes()).decode()
-        buttons = ()
-        help_page = WEBASSETS / "help.html"
-        if help_page.exists():
-            href = "data:text/html;base64," + base64.b64encode(help_page.read_bytes()).decode()
-            buttons = (TitlebarButton(text="Operator help", icon="Description", href=href),)
         self.server.gui.configure_theme(
-            titlebar_content=TitlebarConfig(buttons=buttons, image=TitlebarImage(
+            titlebar_content=TitlebarConfig(buttons=(), image=TitlebarImage(
                 image_url_light=logo, image_url_dark=logo, image_alt="Dressing Console", href=None)),
             control_width="large", dark_mode=True, show_logo=False, show_share_button=False, brand_color=BRAND)
         scene = self.server.scene

@@ -113,14 +113,6 @@ def describe(report: PadReport | None, controlling: bool) -> str:
     return f"**Gamepad:** {report.pad_id}{role}"
 
 
-def panel_step_m(teleop) -> float:
-    """The Teleop panel's current step per tick (m); the stick at full tilt jogs this far per tick."""
-    step = getattr(teleop, "step_m", None)
-    if step is not None:
-        return float(step)
-    return float(teleop._steps[teleop.step.value])  # until TeleopPanel exposes step_m
-
-
 class GamepadBridge:
     """Per client: a status line, the hidden input the browser writes, and the pad's mapper.
 
@@ -133,7 +125,7 @@ class GamepadBridge:
         self.ctx, self.client, self.teleop = ctx, client, teleop
         self.period_s = 1.0 / rate_hz
         self.on_record = on_record
-        self.mapper = GamepadMapper(step_m=panel_step_m(teleop), deadzone=deadzone)
+        self.mapper = GamepadMapper(step_m=teleop.step_m, deadzone=deadzone)
         g = client.gui
         self.status = g.add_markdown(WAITING)
         self.channel = g.add_text("gamepad", initial_value="", visible=False)
@@ -185,7 +177,7 @@ class GamepadBridge:
         if report.sample is None:
             self.mapper.reset()  # a button still held when the pad comes back is a new press
             return None
-        self.mapper.step_m = panel_step_m(self.teleop)
+        self.mapper.step_m = self.teleop.step_m
         cmd = self.mapper.update(report.sample)
         if cmd.stop:
             self._stopped = True

@@ -337,8 +337,7 @@ class RecordPanel:
         rec = snap.recording
         if rec.last_saved != self._seen_saved:
             self._seen_saved = rec.last_saved
-            if rec.last_saved and Path(rec.last_saved).parent == self.demos.folder:
-                self._last_take = Path(rec.last_saved)
+            self._last_take = self._demo_or_none(rec.last_saved)
             self._dirty = True
         if self._dirty:
             self._dirty = False
@@ -364,6 +363,15 @@ class RecordPanel:
             self.stop.disabled = not rec.active or not self._controlling
         self._advance_playback()
 
+    def _demo_or_none(self, saved: str | None) -> Path | None:
+        """The saved file if it is a demo of this folder (trial files are never a take to discard)."""
+        if not saved or Path(saved).parent != self.demos.folder:
+            return None
+        try:
+            return Path(saved) if episode_summary(Path(saved)).meta.kind == "demo" else None
+        except UserError:
+            return None
+
     def _refresh_list(self) -> None:
         try:
             self.demos.refresh()
@@ -372,7 +380,8 @@ class RecordPanel:
             return
         self.table.content = self.demos.markdown()
         names = [s.path.name for s in self.demos.items] or ["—"]
-        keep = self.choice.value if self.choice.value in names else names[0]
+        newest = self._last_take.name if self._last_take is not None else None
+        keep = newest if newest in names else self.choice.value if self.choice.value in names else names[0]
         if tuple(self.choice.options) != tuple(names):
             self.choice.options = names
         if self.choice.value != keep:

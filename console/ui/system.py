@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import html
+from pathlib import Path
+
 import viser
 
 from console.control.snapshot import Snapshot
@@ -9,9 +12,20 @@ from console.ui.context import UiContext
 
 
 class SystemPanel:
-    def __init__(self, ctx: UiContext, client: viser.ClientHandle, facts: dict[str, str]):
+    def __init__(self, ctx: UiContext, client: viser.ClientHandle, facts: dict[str, str], help_page: Path):
         self.ctx = ctx
         g = client.gui
+        if help_page.exists():
+            # A data: link opens nothing in Chromium; an iframe in a modal does (srcdoc, no scripts in the page).
+            text = help_page.read_text()
+            help_button = g.add_button("Operator help", icon="help")
+
+            @help_button.on_click
+            def _(event: viser.GuiEvent) -> None:
+                with client.gui.add_modal("Operator help") as modal:
+                    client.gui.add_html(f'<iframe title="Operator help" srcdoc="{html.escape(text, quote=True)}" '
+                                        'style="width:100%;height:70vh;border:0"></iframe>')
+                    client.gui.add_button("Close").on_click(lambda _: modal.close())
         rows = "\n".join(f"| {k} | {v} |" for k, v in facts.items())
         g.add_markdown(f"| | |\n|---|---|\n{rows}")
         self.sections = g.add_markdown("")

@@ -58,13 +58,18 @@ class TeleopPanel:
         self._gizmos: list = []
         self._actuation = [*self.buttons, self.home, self.gizmos_on]  # selections (hand, pattern) stay free
 
+    @property
+    def step_m(self) -> float:
+        """The selected displacement per tick, m."""
+        return self._steps[self.step.value]
+
     def toggle_pattern(self) -> None:
         self.pattern.value = (Pattern.ALTERNATING if self.pattern.value == Pattern.PARALLEL.value
                               else Pattern.PARALLEL).value
 
     def jog(self, client_id: int | None, axis: str, sign: int, hand: str | None = None) -> bool:
         d = np.zeros(3)
-        d[AXES[axis]] = sign * self._steps[self.step.value]
+        d[AXES[axis]] = sign * self.step_m
         intent = I.Jog(client_id, JogCommand(hand or self.hand.value, d), Pattern(self.pattern.value))
         return self.ctx.post(self.client, intent)
 

@@ -27,11 +27,10 @@ Object.defineProperty(Navigator.prototype, "getGamepads", {configurable: true, v
 
 
 def _bridge(app, client_id):
-    from console.ui.gamepad_bridge import GamepadBridge
 
     console = wait_for(lambda: app.ui.clients.get(client_id), timeout=10)
     # The lead wires one bridge per client into ClientConsole; build it here until then.
-    return getattr(console, "gamepad", None) or GamepadBridge(app.ui.ctx, console.client, console.teleop)
+    return console.gamepad
 
 
 def _still(app):

@@ -15,7 +15,7 @@ import pytest
 
 from console.errors import UserError
 from console.robot.gamepad import CIRCLE, CROSS, L1, TRIANGLE
-from console.ui.gamepad_bridge import GamepadBridge, describe, parse_report
+from console.ui.gamepad_bridge import describe, parse_report
 
 NB = 17
 
@@ -85,7 +85,7 @@ class Browser:
         self.id = max(_wait(lambda: set(app.ui.clients) - before))
         panel = app.ui.clients[self.id]
         # The lead wires one bridge per client into ClientConsole; build it here until then.
-        self.bridge = getattr(panel, "gamepad", None) or GamepadBridge(app.ui.ctx, panel.client, panel.teleop)
+        self.bridge = panel.gamepad
         self.panel = panel
 
     def _seen(self, m, lengths, t):
