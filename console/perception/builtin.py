@@ -213,7 +213,8 @@ class BuiltinSegmenter(Segmenter):
             neg = self._point_mask(size, [q for q in p.points if not q.positive])
             support = self._dilate(region, self.config.refine_px) & self._box_mask(p, size)
             for _ in range(2):
-                cand = ((self._probability(k, idx) > self.config.min_probability) | pos) & ~neg & support
+                # The flood region stays (it is where the clicks are); colour may add the band around it.
+                cand = (((self._probability(k, idx) > self.config.min_probability) & support) | region | pos) & ~neg
                 mask = self._carve_negatives(self._components_touching(cand, pos), neg)
                 self._tracks[k].hist = self._density(idx, mask)
             seeds[k] = mask
