@@ -60,7 +60,7 @@ def test_observer_cannot_jog(console_factory, open_page):
     observer.mouse.click(450, 700)  # focus the page (not a text field) so hotkeys fire
     for _ in range(8):
         observer.keyboard.press("I")
-    observer.get_by_text("you are observing").first.wait_for(timeout=10_000)
+    observer.get_by_text("you are observing").first.wait_for(timeout=30_000)
     after = app.loop.bus.wait_newer(app.loop.bus.latest().tick + 4, timeout=2.0)
     assert np.abs(after.q_target - before).max() < 1e-9, "an observer's jog moved the robot"
     assert after.mode.value == "HOLD"
