@@ -4,7 +4,8 @@ latency of every perception backend at 128 and 256 px.
 Keys: ``builtin_iou_known``, ``builtin_iou_unknown`` (mean IoU over whole episodes, auto clicks, at most
 2 positive + 1 negative per object), ``<backend>_ms_<px>`` (median wall ms per frame, one CPU thread):
 builtin, oracle, sim (depth), masked, pipeline (builtin + sim depth + masked), sam2_tiny, dam_tiny (tiny
-random-weight models, notes/perception.md §4). With CUDA: ``sam2_hiera_tiny_cuda_ms_1024`` and
+random-weight models, notes/perception.md §4); ``builtin_cpu_ms_<px>`` is CPU time (the machine's load
+does not inflate it). With CUDA: ``sam2_hiera_tiny_cuda_ms_1024`` and
 ``dam_small_cuda_ms_518`` (real-size architectures, random weights). transformers is imported only here.
 """
 
@@ -40,14 +41,15 @@ def sim_episode(background: str, width: int, seed: int = 0, ticks: int = 210, mo
     return frames
 
 
-def median_ms(fn, args_list, warmup: int = 2) -> float:
+def median_ms(fn, args_list, warmup: int = 2, clock=time.perf_counter) -> float:
+    """Median ms per call; ``clock=time.thread_time`` gives CPU time, fair on a loaded machine."""
     for a in args_list[:warmup]:
         fn(*a)
     times = []
     for a in args_list:
-        t0 = time.perf_counter()
+        t0 = clock()
         fn(*a)
-        times.append((time.perf_counter() - t0) * 1e3)
+        times.append((clock() - t0) * 1e3)
     return round(statistics.median(times), 3)
 
 
@@ -81,7 +83,10 @@ def classical_latency(frames_by_width: dict[int, list]) -> dict:
         rgb0, ids0, _ = frames[0]
         seg = BuiltinSegmenter()
         auto_prompt(seg, rgb0, oracle_masks(ids0))
-        out[f"builtin_ms_{w}"] = median_ms(seg.track, [(rgb,) for rgb, _, _ in frames[1:]], warmup=0)
+        half = len(frames) // 2
+        out[f"builtin_ms_{w}"] = median_ms(seg.track, [(rgb,) for rgb, _, _ in frames[1:half]], warmup=0)
+        out[f"builtin_cpu_ms_{w}"] = median_ms(seg.track, [(rgb,) for rgb, _, _ in frames[half:]], warmup=0,
+                                               clock=time.thread_time)
         truths = [SceneTruth(ids, Phase.APPROACH, 0.0, None, False, False, depth) for _, ids, depth in frames]
         oracle = OracleSegmenter()
         out[f"oracle_ms_{w}"] = median_ms(oracle.track, [(f[0], t) for f, t in zip(frames, truths, strict=True)])
