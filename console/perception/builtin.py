@@ -1,18 +1,23 @@
 """The ``builtin`` segmenter: click-seeded colour segmentation and tracking, no model, a few ms per frame.
 
-Per object, a colour histogram (chromaticity and brightness, smoothed) against a background
-histogram gives each pixel a probability; masks are the confident pixels connected to the clicks
-(frame of the prompt) or to the previous mask (tracking). Why it holds up:
+Colour: each pixel is (chromaticity r/sum, g/sum, brightness). Shading scales a surface's RGB, so an
+object is a tight chromaticity cluster whatever its lighting. Per object, a smoothed histogram of its
+colours against those of its surroundings (a ring around it), of the other object and (damped) of the
+whole background gives each pixel a probability.
 
-- Seeding: a flood fill from each positive click (neighbour-to-neighbour tolerance, so smooth shading
-  is followed and colour edges stop it) gives the first colour sample; negative clicks add their
-  colours to the background and remove the regions they sit in.
-- Tracking: the previous mask, dilated by ``gate_px``, is the spatial prior; a per-pixel memory of
-  the background (colours seen where no object was) rejects look-alike background, so a sock-coloured
-  stripe or a skin-coloured patch never joins the mask just because it touches it.
-- Occlusion: an arm covering the sock only removes pixels; the gate keeps the last well-seen extent
-  of each object for a while, so the parts that reappear are picked up again.
-- Colour models learn slowly from each frame's mask, following lighting and the sock's inside.
+- Seeding (the prompt frame): a flood fill from each positive click with the largest neighbour
+  tolerance before the fill balloons (a leak into a look-alike neighbour) or reaches a negative click;
+  when even the tightest fill reaches a negative click, a watershed on the image splits the region
+  between the clicks. Colour then adds a thin band the fill missed.
+- Tracking: pixels whose colour did not change keep their label; changed pixels are classified, gated
+  by the previous mask dilated by ``gate_px`` and kept when connected to it. A per-pixel memory of the
+  background (colours seen where no object was) rejects look-alike background, so a sock-coloured
+  stripe or a skin-coloured patch does not join the mask just because it touches it.
+- Occlusion: an arm covering the sock only removes pixels; the gate also keeps the last well-seen
+  extent of each object for ``memory_frames``, so parts that reappear are picked up again; an object
+  lost altogether is looked for in the whole image.
+- Colour models learn slowly from each frame's mask, only colours the prompt frame's model accepts
+  (no drift into an occluder).
 
 Pixel sizes are given at 128 px image width and scale with the image.
 """
@@ -34,7 +39,7 @@ class BuiltinConfig:
     chroma_bins: int = 32  # histogram levels per chromaticity axis (r/sum, g/sum; a power of two)
     value_bins: int = 8  # histogram levels of brightness (shading changes it, not the chromaticity)
     flood_value_factor: float = 4.0  # brightness may step this many times the chroma tolerance (shading)
-    flood_tolerances: tuple[int, ...] = (4, 6, 9, 13, 18, 24)  # RGB steps between neighbours, tried in turn
+    flood_tolerances: tuple[int, ...] = (4, 6, 9, 13, 18, 24)  # feature steps between neighbours, in turn
     flood_growth: float = 1.4  # a fill that grows more than this from one tolerance to the next leaked
     refine_px: float = 2.0  # how far colour may extend the flood region on the prompt frame
     ring_px: float = 10.0  # width of the surroundings whose colours compete with an object's
@@ -47,7 +52,6 @@ class BuiltinConfig:
     still_tolerance: float = 12.0  # summed RGB change under which a pixel keeps its previous label
     memory_frames: int = 40  # frames the last well-seen extent of an occluded object is kept
     min_probability: float = 0.5
-    still_objects_only: bool = False  # True: only object labels stick to unchanged pixels
     min_area_px: float = 3.0  # a mask smaller than this (px at 128 px width) is noise: dropped
     reacquire_px: float = 6.0  # smallest region (px at 128 px width) that re-finds a lost object
 
@@ -116,9 +120,9 @@ class BuiltinSegmenter(Segmenter):
         return ((f[..., 0] >> self._cshift).astype(np.int32) * c + (f[..., 1] >> self._cshift)) * v + (
             f[..., 2] >> self._vshift)
 
-    def _density(self, idx: np.ndarray, mask: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
-        h = np.bincount(idx[mask], weights=None if weights is None else weights[mask],
-                        minlength=self._nbins).astype(np.float32)
+    def _density(self, idx: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """Normalised, smoothed histogram of the colours of ``mask``'s pixels."""
+        h = np.bincount(idx[mask], minlength=self._nbins).astype(np.float32)
         h = _smooth3(h.reshape(self._shape)).reshape(-1)
         s = h.sum()
         return h / s if s > 0 else h
@@ -235,7 +239,7 @@ class BuiltinSegmenter(Segmenter):
         return box
 
     def _seed_region(self, rgb: np.ndarray, p: ObjectPrompt) -> np.ndarray:
-        """Flood regions of the positive clicks, minus those of the negative clicks, within the box."""
+        """Flood regions of the positive clicks, kept off the negative clicks, within the box."""
         size = rgb.shape[:2]
         pos = [q for q in p.points if q.positive]
         neg = [q for q in p.points if not q.positive]
@@ -258,8 +262,7 @@ class BuiltinSegmenter(Segmenter):
         cv2.watershed(np.ascontiguousarray(self._feat), markers)
         return markers == 1
 
-    def _flood(self, rgb: np.ndarray, u: float, v: float, stop: np.ndarray | None = None,
-               max_tolerance: float = np.inf) -> np.ndarray:
+    def _flood(self, rgb: np.ndarray, u: float, v: float, stop: np.ndarray | None = None) -> np.ndarray:
         """Flood fill from (u, v) with the largest neighbour tolerance before the region suddenly balloons
         or reaches a ``stop`` pixel (a negative click).
 
@@ -270,8 +273,6 @@ class BuiltinSegmenter(Segmenter):
         h, w = rgb.shape[:2]
         best, best_area, settled = np.zeros((h, w), bool), 0, False
         for tol in self.config.flood_tolerances:
-            if tol > max_tolerance:
-                break
             ff = np.zeros((h + 2, w + 2), np.uint8)
             tols = (tol, tol, tol * self.config.flood_value_factor)
             cv2.floodFill(self._feat, ff, (int(u), int(v)), 0, tols, tols,
@@ -322,7 +323,7 @@ class BuiltinSegmenter(Segmenter):
         idx = self._quantise(rgb)
         c = self.config
         rgbf = rgb.astype(np.int16)
-        # Pixels whose colour did not change keep their label; only changed pixels are re-classified.
+        # Pixels whose colour did not change keep their label; changed pixels are classified again.
         still = np.abs(rgbf - self._prev_rgb).sum(axis=2) < c.still_tolerance
         like_bg = self._bg_valid & (np.abs(rgbf - self._bg_rgb).sum(axis=2) < c.bg_tolerance)
         label = np.full(size, -1, np.int8)
@@ -335,8 +336,7 @@ class BuiltinSegmenter(Segmenter):
             better = prob > best_p
             label[better] = k
             best_p[better] = prob[better]
-        keep = still & (self._prev_label >= 0) if self.config.still_objects_only else still
-        label = np.where(keep, self._prev_label, label)
+        label = np.where(still, self._prev_label, label)
         for k, t in enumerate(self._tracks):
             if t.prompt is None or t.mask is None:
                 continue
