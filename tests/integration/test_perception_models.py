@@ -58,6 +58,11 @@ def test_sam2_and_dam_stream_two_objects(models):
     pipe.step(rgb)
     assert 6 in seg.session.output_dict_per_obj[1]["cond_frame_outputs"]
     assert 6 not in seg.session.output_dict_per_obj[0]["cond_frame_outputs"]
+    # a box prompt goes in as two corner points labelled 2 and 3 before the clicks
+    pipe.set_prompts(prompts_for(rgb.shape).with_box("sock", (10, 30, 60, 80)))
+    assert pipe.step(rgb).error is None
+    labels = seg.session.point_inputs_per_obj[0][seg.t - 1]["point_labels"]
+    assert labels.tolist() == [[[2, 3, 1, 0]]]
     # clearing one object starts a new session with the other alone
     pipe.set_prompts(prompts_for(rgb.shape).clear("foot"))
     res = pipe.step(rgb)

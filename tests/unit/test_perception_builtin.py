@@ -93,3 +93,14 @@ def test_bad_config_is_a_user_error():
         make_segmenter("builtin", bogus=1)
     with pytest.raises(UserError, match="unknown segmenter 'magic'"):
         make_segmenter("magic")
+
+
+def test_a_box_limits_the_object_to_it():
+    rgb, ids = synthetic_frame(0, distractor=True)
+    seg = BuiltinSegmenter()
+    # two positive clicks, one on the wall patch, but a box around the sock only
+    p = PromptSet(rgb.shape[:2]).add("sock", *interior_point(ids == 2)).add("sock", 25.5, 15.5)
+    ys, xs = np.nonzero(ids == 2)
+    boxed = p.with_box("sock", (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1))
+    assert iou(seg.set_prompts(rgb, p).masks[0], ids == 2) < 0.8
+    assert iou(seg.set_prompts(rgb, boxed).masks[0], ids == 2) > 0.95
