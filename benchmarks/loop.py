@@ -71,7 +71,7 @@ def run(args) -> dict:
     seconds = float(getattr(args, "seconds", 10.0))
     with tempfile.TemporaryDirectory() as tmp:
         app = ConsoleApp(AppOptions(port=0, data=tmp, policy=None, environment_map=False))
-        app.serve()
+        app.serve(yield_to_control=True)
         stop = threading.Event()
         connect_fake_client(app.port, stop)
         try:

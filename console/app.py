@@ -29,6 +29,7 @@ from console.perception.prompts import PromptSet
 from console.robot.ik import DualArmIK
 from console.robot.model import RobotModel
 from console.robot.teleop import TeleopMapper
+from console.threads import lower_priority
 
 
 @dataclass(frozen=True)
@@ -227,19 +228,27 @@ class ConsoleApp:
 
     # ---- lifecycle ------------------------------------------------------------------------------
 
-    def serve(self) -> None:
-        """Start the web server and, unless told otherwise, the control loop."""
+    def serve(self, yield_to_control: bool = False) -> None:
+        """Start the control loop and the web server.
+
+        ``yield_to_control`` (the real ``serve`` process) starts the loop thread first and then lowers
+        the priority of the calling thread, so every web-server thread created afterwards inherits a
+        lower priority than the control loop: on a loaded laptop the loop still wakes on time.
+        """
         import viser
 
         from console.ui.app import ConsoleUI
 
+        if self.options.start_loop:
+            self.loop.start()
+        if yield_to_control:
+            lower_priority(5)
         try:
             self.server = viser.ViserServer(host=self.options.host, port=self.options.port, verbose=False)
         except OSError as err:
+            self.loop.stop()
             raise UserError(f"cannot serve on {self.options.host}:{self.options.port}: {err.strerror}") from None
         self.ui = ConsoleUI(self.server, self, (self.camera_size[1], self.camera_size[0]))
-        if self.options.start_loop:
-            self.loop.start()
 
     @property
     def port(self) -> int:
@@ -265,7 +274,7 @@ def options_from_args(args) -> AppOptions:
 
 def run_cli(args) -> int:
     app = ConsoleApp(options_from_args(args))
-    app.serve()
+    app.serve(yield_to_control=True)
     print(f"Dressing console on http://{args.host}:{app.port}  ({app.policy_note}; Ctrl-C to quit)", flush=True)
     try:
         while True:

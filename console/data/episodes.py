@@ -37,6 +37,7 @@ import numpy as np
 
 from console.data.frame import EpisodeFrame, EpisodeMeta
 from console.errors import UserError
+from console.threads import lower_priority
 
 FORMAT = "dressing-console-episode"
 FORMAT_VERSION = 1
@@ -387,6 +388,7 @@ class AsyncEpisodeWriter:
         return self._error
 
     def _run(self) -> None:
+        lower_priority()
         while True:
             frame = self._queue.get()
             if frame is None:

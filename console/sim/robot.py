@@ -23,6 +23,7 @@ from console.sim.render import Renderer, check_width, image_height
 from console.sim.scene import SceneCondition, footrest_shape
 from console.sim.shapes import Shape
 from console.sim.world import DressingWorld, SceneFrame, render_frame, sock_shapes
+from console.threads import lower_priority
 
 RENDER_PERIOD_S = 0.05
 
@@ -185,6 +186,7 @@ class SimRobot(Robot):
 
     # ------------------------------------------------------------------ camera thread
     def _render_loop(self) -> None:
+        lower_priority()
         renderer = Renderer(*self.camera_size)
         done_seq = -1
         while not self._stop.is_set():

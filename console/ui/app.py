@@ -20,6 +20,7 @@ from viser.theme import TitlebarConfig, TitlebarImage
 
 from console.control import intents as I
 from console.control.snapshot import Mode, Snapshot
+from console.threads import lower_priority
 from console.ui.access import PasscodeGate
 from console.ui.camera import CameraView, PromptPanel, compose_for
 from console.ui.context import UiContext
@@ -195,6 +196,7 @@ class ConsoleUI:
     # ---- render -------------------------------------------------------------------------------
 
     def _render_loop(self) -> None:
+        lower_priority()
         last_tick, last_plane = -1, 0.0
         while not self._halt.is_set():
             snap = self.ctx.loop.bus.wait_newer(last_tick, timeout=0.5)

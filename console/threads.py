@@ -1,0 +1,21 @@
+"""Thread helpers shared by every layer (imports nothing from the package).
+
+On a loaded 2-core laptop the OS scheduler, not our code, decides abort latency. Threads that
+only serve the operator's eyes (UI rendering, the sim camera, episode writing) lower their own
+scheduling priority, so the control thread wins the cores when it wakes up. Raising niceness needs
+no privileges; where the platform has no per-thread priority this does nothing.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+
+
+def lower_priority(niceness: int = 10) -> None:
+    """Make the calling thread yield the CPU to the control loop (Linux: per-thread nice)."""
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + niceness))
+    except (AttributeError, OSError):
+        pass
