@@ -127,7 +127,7 @@ class TrialsPanel:
             self.download = g.add_button("Download report", icon="download",
                                          hint="tables, statistics, figures and CSV of the whole study log (zip)")
         self._writers = [self.participant, self.p_add, self.session, self.s_add, self.d_apply, self.run,
-                         self.finish, self.abandon, self.marks, self.o_confirm]
+                         self.finish, self.abandon, self.o_confirm]
         self._controlling = False
         self._version = -1
         self._form_for: int | None = None
@@ -294,6 +294,7 @@ class TrialsPanel:
         self._controlling = controlling
         for w in self._writers:
             w.disabled = not controlling
+        self.marks.visible = controlling  # viser cannot disable a button group
 
     def update(self, snap: Snapshot) -> None:
         study = self.study

@@ -6,6 +6,7 @@ the episode files on disk and the study log."""
 from __future__ import annotations
 
 import threading
+import zipfile
 
 import numpy as np
 import pytest
@@ -46,6 +47,7 @@ class Wiring:
         self.app = app
         self.native = hasattr(app, "study")
         self.panels: dict[int, dict] = {}
+        self.errors: list[str] = []
         self.halt = threading.Event()
         if self.native:
             return
@@ -80,10 +82,13 @@ class Wiring:
                 continue
             for cid, entry in list(self.panels.items()):
                 role = snap.controller_id == cid
-                for name in ("Record", "Trials"):
-                    if role != entry["role"]:
-                        entry[name].set_role(role)
-                    entry[name].update(snap)
+                try:
+                    for name in ("Record", "Trials"):
+                        if role != entry["role"]:
+                            entry[name].set_role(role)
+                        entry[name].update(snap)
+                except Exception as err:  # like the render thread: log and go on
+                    self.errors.append(f"{type(err).__name__}: {err}")
                 entry["role"] = role
 
     def panels_of(self, client_id: int) -> dict:
@@ -98,6 +103,8 @@ def test_record_a_demo_by_jogging_then_log_a_teleop_trial(console_factory, open_
     try:
         page = open_page(app)
         _record_and_trial(app, page, wiring.panels_of(page.client_id))
+        _observer_sees_but_cannot_record(app, open_page(app, smooth=False), wiring)
+        assert wiring.errors == []
     finally:
         wiring.halt.set()
 
@@ -205,3 +212,32 @@ def _record_and_trial(app, page, panels):
     page.get_by_text("Nothing to discard").first.wait_for()
     assert episode.exists()
     page.get_by_text("trial 2 of 2").filter(visible=True).first.wait_for()  # the status strip's banner
+
+    # ---- delete asks once; the report comes down as one zip ------------------------------------------
+    page.get_by_role("button", name="Delete…").click()
+    page.get_by_role("button", name="Delete", exact=True).click()
+    wait_for(lambda: (app.data_root / "demos" / ".deleted" / demo.name).exists() and app.store.demos() == [])
+    page.get_by_role("tab", name="Trials").click()
+    with page.expect_download(timeout=60_000) as download:
+        page.get_by_role("button", name="Download report").click()
+    with zipfile.ZipFile(download.value.path()) as z:
+        assert {"report.md", "trials.csv", "participants.csv"} <= set(z.namelist())
+        assert "P07" in z.read("trials.csv").decode()
+
+
+def _observer_sees_but_cannot_record(app, observer, wiring):
+    panels = wiring.panels_of(observer.client_id)
+    wait_for(lambda: panels["Trials"]._version == app.study.version, message=lambda: wiring.errors[-3:])
+    assert app.roles.controller != observer.client_id
+    observer.get_by_role("tab", name="Trials").click()
+    observer.get_by_text("trial 2 of 2").first.wait_for()  # the same study state
+    assert observer.get_by_role("button", name="Start teleop trial").is_disabled()
+    observer.get_by_role("tab", name="Record").click()
+    assert observer.get_by_role("button", name="Start recording (R)").is_disabled()
+    wait_for(lambda: panels["Record"].demos.items == [], message=lambda: panels["Record"].demos.items)
+    tick = app.loop.bus.latest().tick
+    observer.mouse.click(640, 700)
+    observer.keyboard.press("r")  # the hotkey reaches the server; the loop refuses it
+    observer.get_by_text("you are observing").first.wait_for()
+    after = app.loop.bus.wait_newer(tick + 4, timeout=2.0)
+    assert not after.recording.active
