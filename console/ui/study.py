@@ -121,7 +121,7 @@ class StudyContext:
                  backgrounds: tuple[str, ...] = BACKGROUNDS, trials_per_condition: int = 5):
         self.store = store
         self.data_root = Path(data_root)
-        self._lock = threading.RLock()
+        self.lock = threading.RLock()
         self.version = 0
         self.participant: Participant | None = None
         self.session: StudySession | None = None
@@ -144,13 +144,13 @@ class StudyContext:
 
     def add_participant(self, p: Participant) -> Participant:
         """Enrol a participant (store rules: unique pseudonym, foot length in range) and select them."""
-        with self._lock:
+        with self.lock:
             self._need_store().add_participant(p)
             return self.select_participant(p.participant_id)
 
     def select_participant(self, participant_id: str) -> Participant:
         """Make ``participant_id`` current; the schedule is rebuilt and resumed from their logged trials."""
-        with self._lock:
+        with self.lock:
             store = self._need_store()
             if self.running is not None or self.pending is not None:
                 raise UserError("finish the current trial (confirm its outcome) before changing participant")
@@ -161,20 +161,20 @@ class StudyContext:
             return p
 
     def start_session(self, date: str, operator: str, site: str = "", notes: str = "") -> StudySession:
-        with self._lock:
+        with self.lock:
             self.session = self._need_store().add_session(date, operator, site, notes)
             self._changed()
             return self.session
 
     def select_session(self, session_id: int) -> StudySession:
-        with self._lock:
+        with self.lock:
             self.session = self._need_store().session(session_id)
             self._changed()
             return self.session
 
     def set_design(self, methods: tuple[str, ...], backgrounds: tuple[str, ...], trials_per_condition: int) -> None:
         """The schedule's conditions; validated by building it (for the current participant, if any)."""
-        with self._lock:
+        with self.lock:
             if self.running is not None or self.pending is not None:
                 raise UserError("finish the current trial before changing the schedule")
             make_schedule("check", 0, methods, backgrounds, trials_per_condition)
@@ -194,7 +194,7 @@ class StudyContext:
 
     def trial_context(self) -> dict | None:
         """What the next scheduled trial is, as the episode's trial metadata; None when none is due."""
-        with self._lock:
+        with self.lock:
             if self.participant is None or self.session is None or self.schedule is None:
                 return None
             slot = self.schedule.current
@@ -209,7 +209,7 @@ class StudyContext:
         """Open the next scheduled trial in the store; returns the dict for StartAutonomous.trial.
 
         The schedule advances only when the outcome is confirmed, so an abandoned trial is run again."""
-        with self._lock:
+        with self.lock:
             store = self._need_store()
             if self.participant is None:
                 raise UserError("choose or add a participant first")
@@ -236,7 +236,7 @@ class StudyContext:
     def abandon_trial(self) -> int | None:
         """Forget a trial whose run never started; it stays open in the store (reports skip open trials)
         and its slot is run again. Returns its id."""
-        with self._lock:
+        with self.lock:
             running, self.running = self.running, None
             self.marks = []
             self._changed()
@@ -244,7 +244,7 @@ class StudyContext:
 
     def mark_phase(self, phase: Phase, frame_index: int) -> None:
         """The operator saw ``phase`` begin at ``frame_index`` of the running trial's recording."""
-        with self._lock:
+        with self.lock:
             if self.running is None:
                 raise UserError("no trial is running: phase marks belong to a trial")
             self.marks.append((int(frame_index), int(phase)))
@@ -263,7 +263,7 @@ class StudyContext:
 
         A recording that failed without metadata while a trial runs is that trial's: it becomes an
         aborted outcome with the error as its reason. Returns the new pending outcome, if any."""
-        with self._lock:
+        with self.lock:
             meta = result.meta
             trial_info = (meta.outcome.get("trial") or {}) if meta is not None else {}
             is_trial = meta is not None and meta.kind == "trial"
@@ -312,7 +312,7 @@ class StudyContext:
 
     def confirm_outcome(self, outcome: TrialOutcome) -> Trial:
         """Finish the pending trial in the store with the operator's outcome and advance the schedule."""
-        with self._lock:
+        with self.lock:
             store = self._need_store()
             if self.pending is None:
                 raise UserError("no trial is waiting for an outcome")
@@ -329,7 +329,7 @@ class StudyContext:
         """Soft-delete a demo file and drop it from the demo index; returns where it went."""
         from console.data.episodes import soft_delete
 
-        with self._lock:
+        with self.lock:
             moved = soft_delete(Path(path))
             if self.store is not None:
                 self.store.unindex_demo(self._relative(Path(path)))
@@ -340,7 +340,7 @@ class StudyContext:
 
     def banner(self) -> str | None:
         """Participant, condition and trial k of n, for the status strip; None with no participant."""
-        with self._lock:
+        with self.lock:
             if self.participant is None:
                 return None
             parts = [f"participant **{self.participant.participant_id}**"]
@@ -362,7 +362,7 @@ class StudyContext:
 
     def summary(self) -> str:
         """Markdown: this participant's finished trials per condition (dress and insert successes)."""
-        with self._lock:
+        with self.lock:
             if self.participant is None or self.store is None:
                 return "_no participant selected_"
             trials = self.store.trials(participant_id=self.participant.participant_id)
@@ -383,7 +383,7 @@ class StudyContext:
 
     def schedule_markdown(self) -> str:
         """The order of condition blocks with the current position (✓ done, ▶ now, · to do)."""
-        with self._lock:
+        with self.lock:
             sched = self.schedule
             if sched is None:
                 return "_choose a participant to see their schedule_"

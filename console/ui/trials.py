@@ -300,7 +300,7 @@ class TrialsPanel:
         study = self.study
         if study.version == self._version:
             return
-        with study._lock:  # one consistent view of the shared state
+        with study.lock:  # one consistent view of the shared state
             self._version = study.version
             self._redraw(study)
 

@@ -207,3 +207,21 @@ def test_pure_helpers():
     assert (ok.dress_success, ok.failure_mode, ok.aborted) == (True, "none", False)
     odd = prefill({"failure": "new_rule"}, (None, None, None))
     assert (odd.failure_mode, odd.failure_note) == ("other", "new_rule")
+
+
+def test_record_panel_lists_only_finished_demos_and_replays_in_the_live_joint_order(tmp_path):
+    from console.data.episodes import partial_path
+    from console.ui.record import DemoList, load_replay
+
+    demos = tmp_path / "demos"
+    write_episode(demos / "demo_a.h5", "demo", [0, 1, 2], [[0, 0], [1, 2], [3, 1]], foot_angle_deg=30.0)
+    write_episode(demos / "trial_b.h5", "trial", [0], [[0, 0]])  # a trial recorded into demos/ is no demo
+    partial_path(demos / "demo_c.h5").write_bytes(b"interrupted")
+    listing = DemoList(demos)
+    assert [s.path.name for s in listing.refresh()] == ["demo_a.h5"]
+    assert listing.unfinished == 1 and "1 unfinished" in listing.markdown() and "30°" in listing.markdown()
+
+    # The file's joints are j1, j2 (q_all zeros); the live model has j2, j0: j2 maps, j0 keeps home.
+    replay = load_replay(demos / "demo_a.h5", ["j2", "j0"], np.array([0.5, 0.7]))
+    assert replay.q.shape == (3, 2) and np.all(replay.q[:, 0] == 0.0) and np.all(replay.q[:, 1] == 0.7)
+    assert replay.t.tolist() == pytest.approx([0.0, 0.05, 0.1]) and replay.phase.tolist() == [0, 1, 2]
