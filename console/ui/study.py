@@ -365,9 +365,10 @@ class StudyContext:
         with self.lock:
             if self.participant is None or self.store is None:
                 return "_no participant selected_"
-            trials = self.store.trials(participant_id=self.participant.participant_id)
+            pid = self.participant.participant_id
+            trials = self.store.trials(participant_id=pid)
         if not trials:
-            return f"_{self.participant.participant_id}: no finished trials yet_"
+            return f"_{pid}: no finished trials yet_"
         rows: dict[tuple[str, str], list[Trial]] = {}
         for t in trials:
             name = f"{t.method}:{t.variant}" if t.variant else t.method
