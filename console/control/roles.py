@@ -17,6 +17,10 @@ class Roles:
         self._controller: int | None = None
         self._requests: list[int] = []
 
+    def __contains__(self, client_id: int) -> bool:
+        with self._lock:
+            return client_id in self._clients
+
     @property
     def controller(self) -> int | None:
         return self._controller

@@ -126,6 +126,7 @@ class ConsoleUI:
         self._configure_theme(cfg.environment_map)
         self.gate = PasscodeGate(services.passcode) if services.passcode else None
         self.clients: dict[int, ClientConsole] = {}
+        self._departed: set[int] = set()
         self._clients_lock = threading.Lock()
         server.on_client_connect(self._connect)
         server.on_client_disconnect(self._disconnect)
@@ -159,8 +160,11 @@ class ConsoleUI:
 
     def _admit(self, client: viser.ClientHandle) -> None:
         became = self.ctx.roles.connect(client.client_id)
-        console = ClientConsole(self, client)
+        console = ClientConsole(self, client)  # takes a while: the browser may leave meanwhile
         with self._clients_lock:
+            if client.client_id in self._departed:
+                self._departed.discard(client.client_id)
+                return
             self.clients[client.client_id] = console
         self.ctx.write_log(f"client {client.client_id} connected ({'controller' if became else 'observer'})")
 
@@ -168,9 +172,8 @@ class ConsoleUI:
         if self.gate is not None:
             self.gate.forget(client.client_id)
         with self._clients_lock:
-            admitted = self.clients.pop(client.client_id, None) is not None
-        if not admitted:
-            return
+            if self.clients.pop(client.client_id, None) is None and client.client_id in self.ctx.roles:
+                self._departed.add(client.client_id)  # admitted, its console still being built
         was_controller = self.ctx.roles.controller == client.client_id
         new = self.ctx.roles.disconnect(client.client_id)
         self.ctx.write_log(f"client {client.client_id} left")
