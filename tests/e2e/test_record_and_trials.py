@@ -93,7 +93,8 @@ class Wiring:
 
     def panels_of(self, client_id: int) -> dict:
         if self.native:
-            return self.app.ui.clients[client_id].panels
+            return wait_for(lambda: getattr(self.app.ui.clients.get(client_id), "panels", None),
+                            message=lambda: "the console never built this client's panels")
         return wait_for(lambda: self.panels.get(client_id), message=lambda: "panels never built")
 
 
