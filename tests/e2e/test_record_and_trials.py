@@ -1,7 +1,10 @@
-"""Record and Trials panels in a real browser: record a short demo by jogging (R to start, auto-stop after
-20 ticks), see it in the demo list, then enrol a participant, start a session, run a teleop trial with a
-live phase mark, correct the pre-filled outcome form and confirm it. Everything is asserted server-side:
-the episode files on disk and the study log."""
+"""Record and Trials panels in a real browser, one console and two page loads.
+
+The controller records a 20-tick demo while jogging (R to start, auto-stop), sees it in the list and
+replays it, discards a second take, enrols a participant, starts a session, runs a teleop trial with a
+live phase mark, corrects the pre-filled outcome form and confirms it, deletes the demo through the
+modal and downloads the report zip. An observer then sees the same study state with the actuation
+widgets disabled, and its R is refused. Everything is asserted server-side (files on disk, study log)."""
 
 from __future__ import annotations
 
