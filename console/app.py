@@ -128,6 +128,24 @@ def open_store(data_root: Path):
         return None, f"study log unavailable: {err}"
 
 
+def open_external_camera(options: AppOptions):
+    """The OpenCV camera of ``--camera`` and its frame size (W, H), after its first frame arrived."""
+    if options.depth == "sim" or options.segmenter == "oracle":
+        raise UserError("--camera needs --depth dam and a segmenter other than oracle: the sim's depth and "
+                        "object ids exist only for the simulated camera")
+    from console.perception.camera import open_camera
+
+    camera = open_camera(options.camera, loop=True)
+    deadline = time.monotonic() + 5.0
+    while (frame := camera.read_latest(max_age_ms=5000)) is None:
+        if time.monotonic() > deadline:
+            camera.close()
+            raise UserError(f"camera {options.camera!r} delivered no frame within 5 s")
+        time.sleep(0.05)
+    h, w = frame.rgb.shape[:2]
+    return camera, (w, h)
+
+
 class ConsoleApp:
     """The running console: model, robot, loop, perception, policy, study store and the web UI."""
 
@@ -155,8 +173,12 @@ class ConsoleApp:
         self.teleop = TeleopMapper(self.model, DualArmIK(self.model))
         self.recorder = Recorder(self.data_root, list(self.model.joint_names))
         self.store, self.store_note = open_store(self.data_root)
+        self.camera = None
+        if options.camera is not None:
+            self.camera, self.camera_size = open_external_camera(options)
         self.loop = ControlLoop(self.robot, self.model, self.safety, self.teleop, self.roles, self.recorder,
-                                pipeline=self.pipeline, policy=self.policy, config=self.config.loop)
+                                pipeline=self.pipeline, policy=self.policy, camera=self.camera,
+                                config=self.config.loop)
         self._prompts = PromptSet((self.camera_size[1], self.camera_size[0]))
         self._prompts_lock = threading.Lock()
         self.server = None
@@ -185,7 +207,8 @@ class ConsoleApp:
         return {
             "robot": f"{self.options.robot} ({self.model.urdf_path.name}, {self.model.n} joints)",
             "segmenter": self.options.segmenter, "depth": self.options.depth,
-            "policy": self.policy_note, "camera": f"{self.camera_size[0]}x{self.camera_size[1]} px",
+            "policy": self.policy_note,
+            "camera": self.options.camera or f"sim head camera {self.camera_size[0]}x{self.camera_size[1]} px",
             "data folder": str(self.data_root.resolve()), "study log": self.store_note,
             "versions": f"console {console.__version__}, viser {viser.__version__}",
         }
@@ -261,6 +284,8 @@ class ConsoleApp:
         if self.server is not None:
             self.server.stop()
         self.robot.close()
+        if self.camera is not None:
+            self.camera.close()
         if self.store is not None:
             self.store.close()
 

@@ -109,6 +109,7 @@ class _State:
     last_truth: object | None = None  # SceneTruth of the latest reading (sim), for trial outcomes
     marked_phase: Phase = Phase.APPROACH  # operator marks (real robot)
     skip_command: bool = False
+    rgb: np.ndarray | None = None  # the camera image perception used last
     record_error: str | None = None
 
 
@@ -123,6 +124,7 @@ class ControlLoop:
         recorder: Recorder,
         pipeline: PerceptionPipeline | None = None,
         policy=None,
+        camera=None,
         config: LoopConfig | None = None,
         clock: Callable[[], float] = time.monotonic,
     ):
@@ -134,6 +136,7 @@ class ControlLoop:
         self.recorder = recorder
         self.pipeline = pipeline
         self.policy = policy
+        self.camera = camera  # a console.perception.camera.Camera used instead of the robot's own image
         self.config = config or LoopConfig()
         self.clock = clock
         self.dt = 1.0 / self.config.rate_hz
@@ -416,10 +419,15 @@ class ControlLoop:
 
     def _perceive(self, state: RobotState) -> None:
         s = self.s
-        if self.pipeline is None or state.rgb is None or id(state.rgb) == s.last_rgb_id:
+        rgb, truth = state.rgb, state.truth
+        if self.camera is not None:  # a real camera next to the (sim) robot: no ground truth for it
+            frame = self.camera.read_latest(max_age_ms=self.safety.config.stale_perception_ms)
+            rgb, truth = (frame.rgb if frame is not None else None), None
+        if self.pipeline is None or rgb is None or id(rgb) == s.last_rgb_id:
             return
-        s.last_rgb_id = id(state.rgb)
-        s.perception = self.pipeline.step(state.rgb, state.truth)
+        s.last_rgb_id = id(rgb)
+        s.rgb = rgb
+        s.perception = self.pipeline.step(rgb, truth)
         if s.perception.error is None:
             s.last_frame_t = state.t
         elif s.autonomy is not None:
@@ -457,7 +465,7 @@ class ControlLoop:
         p = s.perception
         idx = self.model.arm_indices
         obs = PolicyObservation(
-            masked_depth=p.masked_depth, masks=p.masks, rgb=p.rgb if hasattr(p, "rgb") else state.rgb,
+            masked_depth=p.masked_depth, masks=p.masks, rgb=s.rgb,
             q_arm=state.q[idx], tau_arm=state.tau[idx], tactile=state.tactile,
         )
         t = time.perf_counter()
@@ -529,8 +537,9 @@ class ControlLoop:
             return
         s, idx = self.s, self.model.arm_indices
         p = s.perception
-        h, w = (state.rgb.shape[:2] if state.rgb is not None else (1, 1))
-        rgb = state.rgb if state.rgb is not None else np.zeros((h, w, 3), np.uint8)
+        rgb = s.rgb if s.rgb is not None else state.rgb
+        h, w = (rgb.shape[:2] if rgb is not None else (1, 1))
+        rgb = rgb if rgb is not None else np.zeros((h, w, 3), np.uint8)
         masks = p.masks if p is not None else np.zeros((len(OBJECTS), h, w), bool)
         depth = p.depth if p is not None else np.zeros((h, w), np.float32)
         phase = state.truth.phase if state.truth is not None else s.marked_phase
@@ -570,7 +579,7 @@ class ControlLoop:
                 keypoints_now=s.keypoints_now, keypoints_next=s.keypoints_next, policy_ms=s.policy_ms,
             ),
             perception=PerceptionView(
-                frame_index=p.frame_index if p else -1, rgb=state.rgb,
+                frame_index=p.frame_index if p else -1, rgb=s.rgb if s.rgb is not None else state.rgb,
                 masks=p.masks if p else None, depth=p.depth if p else None,
                 latency_ms=p.latency_ms if p else 0.0, error=p.error if p else None,
                 depth_m=getattr(state.truth, "depth_m", None),
