@@ -30,6 +30,7 @@ from console.robot.ik import DualArmIK
 from console.robot.model import RobotModel
 from console.robot.teleop import TeleopMapper
 from console.threads import lower_priority
+from console.ui.study import StudyContext
 
 
 @dataclass(frozen=True)
@@ -173,6 +174,7 @@ class ConsoleApp:
         self.teleop = TeleopMapper(self.model, DualArmIK(self.model))
         self.recorder = Recorder(self.data_root, list(self.model.joint_names))
         self.store, self.store_note = open_store(self.data_root)
+        self.study = StudyContext(self.store, self.data_root)
         self.camera = None
         if options.camera is not None:
             self.camera, self.camera_size = open_external_camera(options)
@@ -226,7 +228,7 @@ class ConsoleApp:
         return view() if view is not None else None
 
     def trial_banner(self) -> str | None:
-        return None
+        return self.study.banner()
 
     def keypoints_3d(self, snap) -> tuple[np.ndarray, np.ndarray] | None:
         """Keypoints lifted into the world along their camera rays, at the metric depth of the pixel."""

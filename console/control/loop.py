@@ -110,6 +110,7 @@ class _State:
     marked_phase: Phase = Phase.APPROACH  # operator marks (real robot)
     skip_command: bool = False
     rgb: np.ndarray | None = None  # the camera image perception used last
+    recording_trip: str | None = None  # a trip during the recording now being written
     record_error: str | None = None
 
 
@@ -320,7 +321,10 @@ class ControlLoop:
                 if self.pipeline is not None:
                     self.pipeline.set_prompts(intent.prompts)
             case I.StartRecording():
-                self._start_recording(intent, state)
+                kind = intent.meta.get("kind", "demo")
+                if kind not in ("demo", "trial"):
+                    raise UserError(f"unknown recording kind {kind!r}")
+                self._start_recording(intent, state, kind=kind)
             case I.StopRecording():
                 self._finish_recording(discard=intent.discard)
             case I.StartAutonomous():
@@ -408,6 +412,8 @@ class ControlLoop:
     def _trip(self, reason: str) -> None:
         s = self.s
         s.fault = s.last_trip = reason
+        if self.recorder.active:
+            s.recording_trip = reason
         s.message = f"safety trip: {reason}"
         if s.autonomy is not None:
             s.autonomy_ended = f"fault: {reason}"
@@ -499,8 +505,10 @@ class ControlLoop:
         meta.prompts = self.s.prompts.to_json() if self.s.prompts is not None else {}
         folder = "demos" if kind == "demo" else f"trials/{intent.meta.get('participant', 'adhoc')}"
         if kind == "trial":
-            meta.source = "policy"
+            meta.source = "policy" if self.s.autonomy is not None else "teleop"
             meta.outcome = {"trial": {k: v for k, v in intent.meta.items() if not hasattr(meta, k)}}
+        self.s.marked_phase = Phase.APPROACH  # marks from the last run must not label this one
+        self.s.recording_trip = None
         path = self.recorder.start(meta, intent.auto_stop_ticks, folder=folder)
         self.s.record_error = None
         self.s.message = f"recording {path.name}"
@@ -513,8 +521,8 @@ class ControlLoop:
         if truth is not None:
             outcome.update(insert_success=truth.insert_success, dress_success=truth.dress_success,
                            failure=truth.failure, phase=int(truth.phase))
-        if self.s.last_trip:
-            outcome["safety_trip"] = self.s.last_trip
+        if self.s.recording_trip:
+            outcome["safety_trip"] = self.s.recording_trip
         path = self.recorder.stop(discard=discard, outcome=outcome)
         self.s.message = f"{'discarding' if discard else 'saving'} {path.name}"
 

@@ -10,6 +10,7 @@ client; no UI code touches the robot.
 from __future__ import annotations
 
 import base64
+import queue
 import threading
 import time
 from pathlib import Path
@@ -20,17 +21,20 @@ from viser.theme import TitlebarConfig, TitlebarImage
 
 from console.control import intents as I
 from console.control.snapshot import Mode, Snapshot
+from console.errors import UserError
 from console.threads import lower_priority
 from console.ui.access import PasscodeGate
 from console.ui.camera import CameraView, PromptPanel, compose_for
 from console.ui.context import UiContext
 from console.ui.gamepad_bridge import GamepadBridge
+from console.ui.record import RecordPanel
 from console.ui.robot_view import RobotView
 from console.ui.run import RunPanel
 from console.ui.scene import ScenePanel, SceneView3D
 from console.ui.status import StatusStrip
 from console.ui.system import SystemPanel
 from console.ui.teleop import TeleopPanel
+from console.ui.trials import TrialsPanel
 
 WEBASSETS = Path(__file__).resolve().parents[2] / "webassets"
 BRAND = (110, 168, 255)
@@ -90,8 +94,12 @@ class ClientConsole:
             self.teleop = TeleopPanel(ctx, client, services.config.teleop.step_choices_m,
                                       services.config.teleop.step_m)
             self.gamepad = GamepadBridge(ctx, client, self.teleop)
+        with tabs.add_tab("Record", icon="player-record"):
+            self.panels["Record"] = RecordPanel(ctx, client)
         with tabs.add_tab("Run", icon="robot"):
             self.panels["Run"] = RunPanel(ctx, client)
+        with tabs.add_tab("Trials", icon="clipboard-list"):
+            self.panels["Trials"] = TrialsPanel(ctx, client)
         if services.has_scene:
             with tabs.add_tab("Scene", icon="shoe"):
                 self.panels["Scene"] = ScenePanel(ctx, client)
@@ -216,7 +224,20 @@ class ConsoleUI:
                 self.ctx.write_log(f"render error: {type(err).__name__}: {err}")
             self._halt.wait(max(0.0, self._period - (time.perf_counter() - start)))
 
+    def _collect_recordings(self) -> None:
+        """Finished recordings go to the study log (demo index, trial outcome forms)."""
+        while True:
+            try:
+                result = self.ctx.loop.finished_recordings.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                self.services.study.recording_finished(result)
+            except UserError as err:
+                self.ctx.write_log(f"study log: {err}")
+
     def _render(self, snap: Snapshot, plane: bool) -> None:
+        self._collect_recordings()
         services = self.services
         T_world_camera = services.model.camera_pose(snap.q)
         scene_view = services.scene_view() if services.has_scene else None

@@ -99,7 +99,8 @@ class RunPanel:
         trial = None
         study = getattr(self.ctx.services, "study", None)
         try:
-            if study is not None and study.trial_context() is not None:
+            context = study.trial_context() if study is not None else None
+            if context is not None and context["method"] != "teleop":
                 trial = study.begin_trial(getattr(self.ctx.services.loop.policy, "name", ""))
         except UserError as err:
             self.ctx.notify(event.client, "Trial not started", str(err), "red")
