@@ -180,7 +180,7 @@ class ConsoleApp:
             self.camera, self.camera_size = open_external_camera(options)
         self.loop = ControlLoop(self.robot, self.model, self.safety, self.teleop, self.roles, self.recorder,
                                 pipeline=self.pipeline, policy=self.policy, camera=self.camera,
-                                config=self.config.loop)
+                                image_size=(self.camera_size[1], self.camera_size[0]), config=self.config.loop)
         self._prompts = PromptSet((self.camera_size[1], self.camera_size[0]))
         self._prompts_lock = threading.Lock()
         self.server = None

@@ -126,6 +126,7 @@ class ControlLoop:
         pipeline: PerceptionPipeline | None = None,
         policy=None,
         camera=None,
+        image_size: tuple[int, int] = (1, 1),
         config: LoopConfig | None = None,
         clock: Callable[[], float] = time.monotonic,
     ):
@@ -138,6 +139,7 @@ class ControlLoop:
         self.pipeline = pipeline
         self.policy = policy
         self.camera = camera  # a console.perception.camera.Camera used instead of the robot's own image
+        self.image_size = image_size  # (H, W) of the camera, for the frames recorded before its first image
         self.config = config or LoopConfig()
         self.clock = clock
         self.dt = 1.0 / self.config.rate_hz
@@ -546,10 +548,10 @@ class ControlLoop:
         s, idx = self.s, self.model.arm_indices
         p = s.perception
         rgb = s.rgb if s.rgb is not None else state.rgb
-        h, w = (rgb.shape[:2] if rgb is not None else (1, 1))
+        h, w = rgb.shape[:2] if rgb is not None else self.image_size
         rgb = rgb if rgb is not None else np.zeros((h, w, 3), np.uint8)
-        masks = p.masks if p is not None else np.zeros((len(OBJECTS), h, w), bool)
-        depth = p.depth if p is not None else np.zeros((h, w), np.float32)
+        masks = p.masks if p is not None and p.masks.shape[1:] == (h, w) else np.zeros((len(OBJECTS), h, w), bool)
+        depth = p.depth if p is not None and p.depth.shape == (h, w) else np.zeros((h, w), np.float32)
         phase = state.truth.phase if state.truth is not None else s.marked_phase
         frame = EpisodeFrame(
             t=state.t, rgb=rgb, masks=masks, depth=depth,

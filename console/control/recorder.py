@@ -72,7 +72,9 @@ class Recorder:
         except (UserError, OSError) as err:
             writer, frames = self._writer, self.frames
             self._writer, self._path = None, None
-            threading.Thread(target=writer.abandon, daemon=True).start()
+            thread = threading.Thread(target=writer.abandon, name="abandon recording", daemon=True)
+            thread.start()
+            self._finishers.append(thread)
             return RecordingResult(None, frames, f"recording stopped: {err}")
         self.frames += 1
         return None

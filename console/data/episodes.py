@@ -26,6 +26,7 @@ import dataclasses
 import json
 import os
 import queue
+import resource
 import sys
 import threading
 import time
@@ -134,6 +135,9 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
+RESERVE_FRAMES = 8  # uncompressed frames' worth of free disk a recording keeps in reserve
+
+
 class EpisodeWriter:
     """Appends frames to a new episode file; ``close()`` commits it atomically under ``path``.
 
@@ -153,6 +157,7 @@ class EpisodeWriter:
         self.flush_every = max(1, int(flush_every))
         self.compression = compression
         self.num_frames = 0
+        self._frame_bytes: int | None = None
         self._shapes: dict[str, tuple[int, ...]] = {}
         self._ds: dict[str, h5py.Dataset] = {}
         self._failed: str | None = None
@@ -230,11 +235,14 @@ class EpisodeWriter:
             raise UserError(f"recording {self.path.name} is already closed")
         if not isinstance(frame, EpisodeFrame):
             raise UserError(f"append() takes an EpisodeFrame, got {type(frame).__name__}")
+        failure = None
+        ds = None
         try:
             if not self._ds:
                 self._create_datasets(frame)
             else:
                 self._check(frame)
+            failure = self._disk_full(frame)
             n = self.num_frames
             for name, ds in self._ds.items():
                 ds.resize(n + 1, axis=0)
@@ -245,18 +253,51 @@ class EpisodeWriter:
         except UserError:
             raise
         except (OSError, RuntimeError, ValueError, TypeError) as err:
-            self._fail(_short(err))
-            raise UserError(
-                f"recording {self.path.name} stopped at frame {self.num_frames}: {self._failed}"
-            ) from None
+            failure = _short(err)
+        if failure is not None:
+            # This frame's reference to a dataset must go before the file closes, or HDF5 keeps the
+            # dataset open past the file and crashes when it is finally freed (at exit, at the latest).
+            ds = None  # noqa: F841
+            self._fail(failure)
+            raise UserError(f"recording {self.path.name} stopped at frame {self.num_frames}: {self._failed}")
+
+    def _disk_full(self, frame: EpisodeFrame) -> str | None:
+        """Stop before the disk (or the process's file-size limit) is reached: HDF5 cannot close a file
+        once a write failed for lack of space (its objects stay open and crash the process at exit),
+        so a recording keeps a reserve of a few uncompressed frames."""
+        if self._frame_bytes is None:
+            self._frame_bytes = sum(np.asarray(getattr(frame, n)).nbytes for n in FIELDS if n != "mode")
+        reserve = RESERVE_FRAMES * self._frame_bytes
+        try:
+            st = os.statvfs(self.partial.parent)
+            size = os.path.getsize(self.partial)
+        except OSError:
+            return None
+        free = st.f_bavail * st.f_frsize
+        if free < reserve:
+            return f"the disk is full ({free / 1e6:.1f} MB left in {self.partial.parent})"
+        limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        if limit != resource.RLIM_INFINITY and size + reserve > limit:
+            return f"the disk is full (file size limit of {limit / 1e6:.1f} MB reached)"
+        return None
 
     def _fail(self, reason: str) -> None:
         self._failed = reason
-        # Release the datasets before the file: closing a file whose objects cannot be flushed and
-        # freeing those objects later crashes HDF5. Their failed flush is expected; keep it quiet.
+        self._release(flush=False)
+
+    def _release(self, flush: bool) -> None:
+        """Close the file, datasets first: closing a file whose objects cannot be flushed (a full disk)
+        and freeing those objects later crashes HDF5. Their failed flush is expected; keep it quiet."""
+        if self._h5 is None:
+            return
         hook = sys.unraisablehook
         sys.unraisablehook = lambda _: None
         try:
+            if flush:
+                try:
+                    self._h5.flush()
+                except Exception:  # keep whatever reached the disk
+                    pass
             self._ds.clear()
             self._frames = None
         finally:
@@ -307,23 +348,12 @@ class EpisodeWriter:
 
     def discard(self) -> None:
         """Drop the recording: close and delete the partial file. Safe to call twice."""
-        if self._h5 is not None:
-            try:
-                self._h5.close()
-            except Exception:  # deleting it anyway
-                pass
-            self._h5 = None
+        self._release(flush=False)
         self._cleanup_partial()
 
     def abandon(self) -> Path | None:
         """Stop writing but keep the partial file (what a crash leaves); returns it if it exists."""
-        if self._h5 is not None:
-            try:
-                self._h5.flush()
-                self._h5.close()
-            except Exception:  # keep whatever reached the disk
-                pass
-            self._h5 = None
+        self._release(flush=True)
         return self.partial if self.partial.exists() else None
 
     def _cleanup_partial(self) -> None:

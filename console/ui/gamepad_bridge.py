@@ -172,7 +172,12 @@ class GamepadBridge:
         if self.last_report is not None and report.seq <= self.last_report.seq:
             return None  # a repeat or an older report
         self.last_report = report
-        self.reports += 1
+        try:
+            return self._apply(report, client_id)
+        finally:
+            self.reports += 1  # counted once its intents are posted (tests wait on it)
+
+    def _apply(self, report: PadReport, client_id: int | None) -> GamepadCommand | None:
         self._show(describe(report, self.ctx.controls(client_id)))
         if report.sample is None:
             self.mapper.reset()  # a button still held when the pad comes back is a new press

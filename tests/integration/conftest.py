@@ -56,7 +56,7 @@ def make_loop(robot_model, tmp_path):
         loop = ControlLoop(robot, robot_model, SafetySupervisor(robot_model, safety or SafetyConfig(), 0.05),
                            TeleopMapper(robot_model, DualArmIK(robot_model)), Roles(),
                            Recorder(tmp_path / "sessions", list(robot_model.joint_names)),
-                           pipeline=pipeline, policy=policy, config=LoopConfig())
+                           pipeline=pipeline, policy=policy, image_size=(48, 64), config=LoopConfig())
         return loop
 
     yield make

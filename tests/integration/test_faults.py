@@ -30,8 +30,13 @@ def _tmpfs(folder, size="1m"):
     return folder
 
 
+def _umount(folder):
+    if subprocess.run(["umount", str(folder)], capture_output=True).returncode != 0:
+        subprocess.run(["umount", "-l", str(folder)], capture_output=True)
+
+
 def test_disk_full_while_recording_stops_the_recording_and_holds(make_loop, tmp_path):
-    disk = _tmpfs(tmp_path / "small_disk", "600k")
+    disk = _tmpfs(tmp_path / "small_disk", "1m")
     try:
         loop = make_loop()
         loop.recorder.data_root = disk
@@ -47,14 +52,15 @@ def test_disk_full_while_recording_stops_the_recording_and_holds(make_loop, tmp_
             pytest.fail("the small disk never filled up")
         for _ in range(3):
             snap = loop.step()
-        assert not snap.recording.active and "recording" in snap.recording.error
+        assert not snap.recording.active and "disk" in snap.recording.error, snap.recording.error
         assert snap.mode == Mode.HOLD, "the robot holds when a recording cannot be written"
         assert list_episodes(disk / "demos").complete == [], "no half-written episode under a final name"
         loop.post(I.ClearFault(None))
         jog(loop, (0.0, 0.0, 0.002))
         assert loop.step().mode == Mode.TELEOP, "the console keeps working after the disk error"
+        loop.recorder.wait()  # the abandoned file is closed before its disk goes away
     finally:
-        subprocess.run(["umount", str(disk)], check=False)
+        _umount(disk)
 
 
 def test_read_only_data_folder_refuses_to_record_with_a_message(make_loop, tmp_path):
