@@ -194,6 +194,7 @@ class GamepadBridge:
             self._toggle_record(client_id)
         if cmd.jog is None:
             self._stopped = False
+            self._last_jog = -math.inf  # the next push jogs at once, however soon it comes
         elif not self._stopped:
             self._jog(client_id, report.sample, cmd.jog)
         return cmd
