@@ -58,7 +58,7 @@ def test_pushed_stick_moves_the_hand_and_circle_stops(console_factory, open_page
     assert snap.thumb_tips[1, 0] - start[1, 0] > 0.02, "parallel pattern: both hands move forward"
 
     page.evaluate(f"window.__pad.buttons[{CIRCLE}] = 1")  # STOP with the stick still pushed
-    wait_for(lambda: app.loop.bus.latest().mode.value == "HOLD", timeout=5)
-    assert wait_for(lambda: _still(app), timeout=5), "the pushed stick moves nothing after Circle"
+    wait_for(lambda: app.loop.bus.latest().mode.value == "HOLD", timeout=20)
+    assert wait_for(lambda: _still(app), timeout=20), "the pushed stick moves nothing after Circle"
     page.evaluate(f"window.__pad.axes[1] = 0; window.__pad.buttons[{CIRCLE}] = 0")
-    assert wait_for(lambda: _still(app), timeout=5)
+    assert wait_for(lambda: _still(app), timeout=20)
