@@ -11,3 +11,23 @@ def robot_model():
     from console.robot.model import RobotModel
 
     return RobotModel.load()
+
+
+@pytest.fixture
+def console_factory(tmp_path):
+    """Start real consoles (sim robot, web server on a free port, no environment map); closed after the test."""
+    from console.app import AppOptions, ConsoleApp
+
+    apps = []
+
+    def start(**overrides):
+        opts = dict(host="127.0.0.1", port=0, data=tmp_path / "sessions", policy=None, environment_map=False)
+        opts.update(overrides)
+        app = ConsoleApp(AppOptions(**opts))
+        app.serve()
+        apps.append(app)
+        return app
+
+    yield start
+    for app in apps:
+        app.close()

@@ -11,6 +11,7 @@ import shutil
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 CHROMIUM = os.environ.get("E2E_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
@@ -47,26 +48,6 @@ def browser():
     yield b
     b.close()
     pw.stop()
-
-
-@pytest.fixture
-def console_factory(tmp_path):
-    """Start consoles on free ports with the sim robot; all are closed after the test."""
-    from console.app import AppOptions, ConsoleApp
-
-    apps = []
-
-    def start(**overrides):
-        opts = dict(host="127.0.0.1", port=0, data=tmp_path / "sessions", policy=None, environment_map=False)
-        opts.update(overrides)
-        app = ConsoleApp(AppOptions(**opts))
-        app.serve()
-        apps.append(app)
-        return app
-
-    yield start
-    for app in apps:
-        app.close()
 
 
 @pytest.fixture
@@ -121,3 +102,10 @@ def wait_for(predicate, timeout: float = 10.0, interval: float = 0.02, message=N
             return value
         time.sleep(interval)
     raise AssertionError(f"condition not met within {timeout} s" + (f": {message()}" if message else ""))
+
+
+def target_still(app) -> bool:
+    """The commanded target did not change over two ticks (the deadman or a stop took effect)."""
+    a = app.loop.bus.latest()
+    b = app.loop.bus.wait_newer(a.tick + 2, timeout=1.0)
+    return bool(np.abs(b.q_target - a.q_target).max() < 1e-9)

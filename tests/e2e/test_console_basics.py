@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.e2e.conftest import wait_for
+from tests.e2e.conftest import target_still, wait_for
 
 pytestmark = pytest.mark.e2e
 
@@ -37,14 +37,9 @@ def test_page_loads_robot_visible_and_jog_moves_the_hand(console_factory, open_p
     moved = snap.thumb_tips - start
     assert moved[1, 0] > 0.02, "parallel pattern: both hands move forward"
     # The deadman stops the motion once the button is released: the target stops changing.
-    settled = wait_for(lambda: _still(app), timeout=5)
+    settled = wait_for(lambda: target_still(app), timeout=5)
     assert settled
 
-
-def _still(app):
-    a = app.loop.bus.latest()
-    b = app.loop.bus.wait_newer(a.tick + 2, timeout=1.0)
-    return np.abs(b.q_target - a.q_target).max() < 1e-9
 
 
 def test_observer_cannot_jog(console_factory, open_page):

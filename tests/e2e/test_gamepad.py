@@ -7,11 +7,10 @@ pieces the bridge relies on (RunJavascriptMessage, window.__viserMutable.sendMes
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from console.robot.gamepad import CIRCLE
-from tests.e2e.conftest import wait_for
+from tests.e2e.conftest import target_still, wait_for
 
 pytestmark = pytest.mark.e2e
 
@@ -32,11 +31,6 @@ def _bridge(app, client_id):
     # The lead wires one bridge per client into ClientConsole; build it here until then.
     return console.gamepad
 
-
-def _still(app):
-    a = app.loop.bus.latest()
-    b = app.loop.bus.wait_newer(a.tick + 2, timeout=1.0)
-    return np.abs(b.q_target - a.q_target).max() < 1e-9
 
 
 def test_pushed_stick_moves_the_hand_and_circle_stops(console_factory, open_page):
@@ -59,6 +53,6 @@ def test_pushed_stick_moves_the_hand_and_circle_stops(console_factory, open_page
 
     page.evaluate(f"window.__pad.buttons[{CIRCLE}] = 1")  # STOP with the stick still pushed
     wait_for(lambda: app.loop.bus.latest().mode.value == "HOLD", timeout=20)
-    assert wait_for(lambda: _still(app), timeout=20), "the pushed stick moves nothing after Circle"
+    assert wait_for(lambda: target_still(app), timeout=20), "the pushed stick moves nothing after Circle"
     page.evaluate(f"window.__pad.axes[1] = 0; window.__pad.buttons[{CIRCLE}] = 0")
-    assert wait_for(lambda: _still(app), timeout=20)
+    assert wait_for(lambda: target_still(app), timeout=20)

@@ -82,22 +82,3 @@ def wait_for_camera(loop, timeout=5.0):
         time.sleep(0.05)
     raise AssertionError("the sim camera never delivered a frame")
 
-
-@pytest.fixture
-def console_app_factory(tmp_path):
-    """The real console (sim robot, web server on a free port, no browser); closed after the test."""
-    from console.app import AppOptions, ConsoleApp
-
-    apps = []
-
-    def start(**overrides):
-        opts = dict(port=0, data=tmp_path / "console_data", policy=None, environment_map=False)
-        opts.update(overrides)
-        app = ConsoleApp(AppOptions(**opts))
-        app.serve()
-        apps.append(app)
-        return app
-
-    yield start
-    for app in apps:
-        app.close()

@@ -28,12 +28,12 @@ def write_video(path, frames=20, size=(160, 120)):
     return path
 
 
-def test_console_runs_perception_on_a_video_camera(console_app_factory, tmp_path):
+def test_console_runs_perception_on_a_video_camera(console_factory, tmp_path):
     from console.perception.tiny import save_tiny_dam
 
     video = write_video(tmp_path / "camera.avi")
     dam = save_tiny_dam(tmp_path / "dam")
-    app = console_app_factory(camera=str(video), depth="dam", dam_model=str(dam), segmenter="builtin")
+    app = console_factory(camera=str(video), depth="dam", dam_model=str(dam), segmenter="builtin")
     assert app.camera_size == (160, 120)
     deadline = time.monotonic() + 30
     while app.loop.bus.latest() is None or app.loop.bus.latest().perception.rgb is None:
@@ -52,7 +52,7 @@ def test_console_runs_perception_on_a_video_camera(console_app_factory, tmp_path
     assert p.depth.shape == (120, 160) and p.error is None
 
 
-def test_camera_needs_a_real_depth_backend(console_app_factory, tmp_path):
+def test_camera_needs_a_real_depth_backend(console_factory, tmp_path):
     video = write_video(tmp_path / "camera.avi", frames=3)
     with pytest.raises(UserError, match="--depth dam"):
-        console_app_factory(camera=str(video))
+        console_factory(camera=str(video))

@@ -75,12 +75,12 @@ def test_read_only_data_folder_refuses_to_record_with_a_message(make_loop, tmp_p
         assert snap.mode == Mode.HOLD
 
 
-def test_corrupted_checkpoint_is_refused_and_the_console_keeps_serving(console_app_factory, tmp_path):
+def test_corrupted_checkpoint_is_refused_and_the_console_keeps_serving(console_factory, tmp_path):
     bad = tmp_path / "broken.pt"
     bad.write_bytes(b"\x80\x04 definitely not a checkpoint")
     with pytest.raises(UserError, match="broken.pt"):
-        console_app_factory(policy=str(bad))
-    app = console_app_factory(policy=None)
+        console_factory(policy=str(bad))
+    app = console_factory(policy=None)
     with pytest.raises(UserError, match="broken.pt"):
         app.load_policy(str(bad))
     tick = app.loop.bus.latest().tick
@@ -93,8 +93,8 @@ def _fake_browser(port: int, stop: threading.Event) -> threading.Thread:
     return connect_fake_client(port, stop)
 
 
-def test_browser_closing_mid_teleop_holds(console_app_factory):
-    app = console_app_factory(policy=None)
+def test_browser_closing_mid_teleop_holds(console_factory):
+    app = console_factory(policy=None)
     stop = threading.Event()
     thread = _fake_browser(app.port, stop)
     deadline = time.monotonic() + 20
@@ -118,8 +118,8 @@ def test_browser_closing_mid_teleop_holds(console_app_factory):
     assert app.loop.bus.wait_newer(tick + 5, timeout=2.0).mode == Mode.HOLD
 
 
-def test_two_browsers_fighting_for_control(console_app_factory):
-    app = console_app_factory(policy=None)
+def test_two_browsers_fighting_for_control(console_factory):
+    app = console_factory(policy=None)
     stops = [threading.Event(), threading.Event()]
     for s in stops:
         _fake_browser(app.port, s)
@@ -178,7 +178,7 @@ CRASHING_CONSOLE = textwrap.dedent("""
 """)
 
 
-def test_kill_9_during_recording_loses_nothing_earlier(tmp_path, console_app_factory):
+def test_kill_9_during_recording_loses_nothing_earlier(tmp_path, console_factory):
     data = tmp_path / "sessions"
     proc = subprocess.Popen([sys.executable, "-c", CRASHING_CONSOLE, str(data)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
@@ -198,7 +198,7 @@ def test_kill_9_during_recording_loses_nothing_earlier(tmp_path, console_app_fac
     for path in listing.complete:
         with open_episode(path) as ep:
             assert ep.num_frames == 15 and ep.meta.notes.startswith("demo")
-    app = console_app_factory(policy=None, data=data)  # starts clean next to the unfinished file
+    app = console_factory(policy=None, data=data)  # starts clean next to the unfinished file
     app.loop.post(I.StartRecording(None, auto_stop_ticks=5))
     deadline = time.monotonic() + 20
     while len(list_episodes(data / "demos").complete) < 3:
