@@ -52,7 +52,9 @@ class RunnerConfig:
     warmup_r0: float = 0.8
     warmup_dr: float = 0.08
     input_mix: float = 1.0
-    threads: int | None = None  # torch.set_num_threads for the process when given (the model is tuned for 1)
+    # torch.set_num_threads for the process (None leaves it). One thread: a step is a few small convs,
+    # and a second intra-op thread contending with the rest of the console made it 16x slower (measured).
+    threads: int | None = 1
 
 
 class PolicyRunner:
@@ -62,8 +64,8 @@ class PolicyRunner:
         import torch
 
         self._torch = torch
-        if config is not None and config.threads:
-            torch.set_num_threads(config.threads)
+        if (config or RunnerConfig()).threads:
+            torch.set_num_threads((config or RunnerConfig()).threads)
         self.checkpoint = checkpoint
         self.name = checkpoint.path.name if checkpoint.path else checkpoint.config.variant  # for logs and the UI
         self.config = config or RunnerConfig()
