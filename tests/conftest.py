@@ -15,13 +15,19 @@ def robot_model():
 
 @pytest.fixture
 def console_factory(tmp_path):
-    """Start real consoles (sim robot, web server on a free port, no environment map); closed after the test."""
+    """Start real consoles (sim robot, web server on a free port, no environment map); closed after the test.
+
+    The loop-overrun watchdog is set to 1 s instead of 100 ms: a browser rendering in software next to the
+    test on 2 cores can starve the loop that long, and the rule has its own test (test_safety_rules.py)."""
     from console.app import AppOptions, ConsoleApp
+    from console.config import ConsoleConfig
+    from console.control.safety import SafetyConfig
 
     apps = []
 
     def start(**overrides):
-        opts = dict(host="127.0.0.1", port=0, data=tmp_path / "sessions", policy=None, environment_map=False)
+        opts = dict(host="127.0.0.1", port=0, data=tmp_path / "sessions", policy=None, environment_map=False,
+                    config=ConsoleConfig(safety=SafetyConfig(overrun_ticks=20.0)))
         opts.update(overrides)
         app = ConsoleApp(AppOptions(**opts))
         app.serve()

@@ -32,11 +32,12 @@ def tiny_checkpoint(tmp_path_factory):
 
 
 def test_start_then_abort_holds_within_one_tick(console_factory, open_page, tiny_checkpoint):
-    # A 3-epoch model wanders, and a software-rendering browser on 2 cores starves the sim camera: a wide
-    # workspace and a lenient camera watchdog keep the supervisor from ending the run before the abort
+    # A 3-epoch model wanders, and a software-rendering browser on 2 cores starves the sim camera and the
+    # loop: a wide workspace and lenient camera and overrun watchdogs keep the supervisor from ending the
+    # run before the abort
     # (both rules have their own tests in tests/integration/test_safety_rules.py).
     config = ConsoleConfig(safety=SafetyConfig(workspace_min=(-1.0, -1.0, 0.0), workspace_max=(2.0, 1.0, 2.0),
-                                               stale_perception_ms=2000.0))
+                                               stale_perception_ms=2000.0, overrun_ticks=10.0))
     app = console_factory(policy=str(tiny_checkpoint), config=config)
     page = open_page(app)
     wait_for(lambda: app.loop.bus.latest().perception.rgb is not None)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -48,12 +49,18 @@ class ScriptedPolicy:
 def make_loop(robot_model, tmp_path):
     robots = []
 
-    def make(safety: SafetyConfig | None = None, policy=None, render: bool = True, segmenter: str = "oracle"):
+    def make(safety: SafetyConfig | None = None, policy=None, render: bool = True, segmenter: str = "oracle",
+             overrun_watchdog: bool = False):
         world = DressingWorld(robot_model, SceneCondition(), seed=0)
         robot = SimRobot(robot_model, world=world, camera_size=(64, 48), render=render)
         robots.append(robot)
         pipeline = PerceptionPipeline(make_segmenter(segmenter), make_depth("sim"))
-        loop = ControlLoop(robot, robot_model, SafetySupervisor(robot_model, safety or SafetyConfig(), 0.05),
+        # Stepped by hand, ticks are as slow as the (shared) machine: only the overrun test itself
+        # asks for the real overrun watchdog.
+        safety = safety or SafetyConfig()
+        if not overrun_watchdog:
+            safety = dataclasses.replace(safety, overrun_ticks=1000.0)
+        loop = ControlLoop(robot, robot_model, SafetySupervisor(robot_model, safety, 0.05),
                            TeleopMapper(robot_model, DualArmIK(robot_model)), Roles(),
                            Recorder(tmp_path / "sessions", list(robot_model.joint_names)),
                            pipeline=pipeline, policy=policy, image_size=(48, 64), config=LoopConfig())

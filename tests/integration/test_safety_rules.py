@@ -94,7 +94,7 @@ def test_stale_perception_during_autonomy_trips(make_loop):
 
 
 def test_overrunning_policy_trips_the_loop_watchdog(make_loop):
-    loop = make_loop(policy=ScriptedPolicy(lambda tick, q: q, delay_s=0.12))
+    loop = make_loop(policy=ScriptedPolicy(lambda tick, q: q, delay_s=0.12), overrun_watchdog=True)
     wait_for_camera(loop)
     prompt_both(loop)
     loop.post(I.StartAutonomous(None, ticks=300))
