@@ -53,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     # --- demos ------------------------------------------------------------------------------
     d = sub.add_parser("demos", help="write scripted-expert demonstrations from the simulator")
-    d.set_defaults(module="console.sim.demos")
+    d.set_defaults(module="console.demos")
     d.add_argument("--count", type=int, default=12)
     d.add_argument("--out", required=True)
     d.add_argument("--seed", type=int, default=0)

@@ -1,5 +1,7 @@
 """``dressing-console demos``: scripted-expert demonstrations from the sim, one episode file each.
 
+Wiring above sim and data (the sim never imports the episode writer), like ``console/evaluate.py``.
+
 The paper's demonstration set: the mannequin-size 19 cm foot at 30, 40 and 50 degrees, four demos per
 angle, 210 ticks at 20 Hz, known background. Each frame carries the rendered RGB, the sock and foot
 masks from the renderer's ids, the sim Depth signal (relative inverse depth), the arm joints, torques,
