@@ -56,6 +56,8 @@ class TeleopPanel:
         self.gizmos_on = g.add_checkbox("Hand gizmos", False, hint="drag a target per hand in the 3D view")
         self.gizmos_on.on_update(lambda _: self._show_gizmos(self.gizmos_on.value))
         self._gizmos: list = []
+        self.readout = g.add_markdown("")
+        self._readout = ""
         self._actuation = [*self.buttons, self.home, self.gizmos_on]  # selections (hand, pattern) stay free
 
     @property
@@ -104,4 +106,10 @@ class TeleopPanel:
             self._show_gizmos(False)
 
     def update(self, snap: Snapshot) -> None:
-        pass  # nothing live here; the 3D view shows the hands
+        """Where the thumbs are (the sock opening), to the millimetre."""
+        (lx, ly, lz), (rx, ry, rz) = np.round(snap.thumb_tips * 100, 1)
+        gap = np.linalg.norm(snap.thumb_tips[0] - snap.thumb_tips[1]) * 100
+        text = (f"thumbs (cm): L ({lx:.1f}, {ly:.1f}, {lz:.1f}) · R ({rx:.1f}, {ry:.1f}, {rz:.1f}) · "
+                f"gap {gap:.1f}")
+        if text != self._readout:
+            self.readout.content = self._readout = text
