@@ -18,12 +18,24 @@ def test_passcode_gate(console_factory, open_page):
     assert page.get_by_role("button", name="STOP").count() == 0, "nothing is shown before the passcode"
     assert app.ui.clients == {} and app.roles.controller is None
     field = page.locator(PASSCODE_INPUT)
-    for guess in ("red-sock", "green-sock"):
-        field.fill(guess)
-        page.get_by_role("button", name="Enter").click()
-        page.get_by_text("wrong passcode").first.wait_for()
-    field.fill("blue-sock")
-    page.get_by_role("button", name="Enter").click()
+    gate = app.ui.gate
+
+    def submit(text: str, failures: int) -> None:
+        """Type and press Enter until the server counted the attempt (a loaded browser may drop one)."""
+        for _ in range(5):
+            field.fill(text)
+            page.get_by_role("button", name="Enter").click()
+            try:
+                wait_for(lambda: gate._failures.get(page.client_id, 0) >= failures, timeout=5)
+                return
+            except AssertionError:
+                continue
+        raise AssertionError(f"the server never counted the attempt {text!r}")
+
+    submit("red-sock", 1)
+    page.get_by_text("wrong passcode").first.wait_for()
+    submit("green-sock", 2)
+    submit("blue-sock", 3)
     page.get_by_text("locked for 5 s").first.wait_for()
     field.fill("blue-sock-7")
     page.get_by_role("button", name="Enter").click()

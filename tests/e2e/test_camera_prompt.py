@@ -59,11 +59,12 @@ def test_click_and_shift_click_prompt_the_segmenter(console_factory, open_page):
                     and s)
     assert iou(snap.perception.masks[1], truth[1]) > 0.5
     width = 2 * app.ui.image_size[1]  # the thumbnail is drawn at twice the camera resolution
-    wait_for(lambda: page.evaluate(f"[...document.images].some(i => i.naturalWidth === {width})"))
-    thumbnail = page.locator("img").nth(page.evaluate(f"[...document.images].findIndex(i => i.naturalWidth === {width})"))
-    foot_tint = thumbnail.evaluate("""e => { const c = document.createElement('canvas'); c.width = e.naturalWidth;
+    count_foot_pixels = f"""() => {{ const e = [...document.images].find(i => i.naturalWidth === {width});
+        if (!e) return 0; const c = document.createElement('canvas'); c.width = e.naturalWidth;
         c.height = e.naturalHeight; const g = c.getContext('2d'); g.drawImage(e, 0, 0);
         const d = g.getImageData(0, 0, c.width, c.height).data; let n = 0;
-        for (let i = 0; i < d.length; i += 4) { if (Math.abs(d[i] - 255) < 40 && Math.abs(d[i+1] - 170) < 40
-        && d[i+2] < 110) n++; } return n; }""")
-    assert foot_tint > 20, "no foot-coloured mask outline on the camera image"
+        for (let i = 0; i < d.length; i += 4) {{ if (d[i] > 190 && d[i+1] > 110 && d[i+1] < 215
+            && d[i+2] < 130) n++; }} return n; }}"""
+    # The outline is drawn in the foot's colour (255, 170, 60); JPEG blurs it, hence the loose bounds.
+    wait_for(lambda: page.evaluate(count_foot_pixels) > 20, timeout=30,
+             message=lambda: "no foot-coloured mask outline on the camera image")
