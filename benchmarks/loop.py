@@ -75,7 +75,11 @@ def run(args) -> dict:
         stop = threading.Event()
         connect_fake_client(app.port, stop)
         try:
-            time.sleep(1.5)  # the client registers and the UI starts rendering
+            deadline = time.monotonic() + 30
+            while not app.ui.clients and time.monotonic() < deadline:  # the client registers, its panels
+                time.sleep(0.05)  # are built (a second of heavy work), then the UI renders for it
+            time.sleep(1.0)
+            app.loop.timer.reset_window()  # measure the running console, not its start-up
             # Jog back and forth for the measurement window.
             t_end = time.monotonic() + seconds
             start_ticks = app.loop.timer.ticks

@@ -75,6 +75,13 @@ class LoopTimer:
             self.overruns += 1
         return compute
 
+    def reset_window(self) -> None:
+        """Forget the rolling window (not the schedule): measure from now on, e.g. after start-up."""
+        self._starts.clear()
+        self._compute.clear()
+        self._sections.clear()
+        self.overruns = 0
+
     def stats(self) -> LoopStats:
         starts = np.asarray(self._starts)
         compute = np.asarray(self._compute) * 1e3
