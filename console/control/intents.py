@@ -151,6 +151,9 @@ Intent = (
     | MarkPhase
 )
 
+MOTION = (Jog, SetHandTargets, GoHome, Retreat, StartAutonomous)
+"""Intents that make the robot move; a stop cancels those still queued from before it."""
+
 IMMEDIATE = (Stop, EStop)
 """Handled the moment they are posted (not at the next tick): abort latency stays far below a tick."""
 

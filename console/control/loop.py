@@ -151,6 +151,7 @@ class ControlLoop:
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._stop_lock = threading.Lock()
         self._pending_stops: list[tuple[float, I.Stop | I.EStop]] = []
+        self._last_stop_t = -float("inf")  # motion intents queued before this are dropped
         self._wake = threading.Event()
         self._halt = threading.Event()
         self._thread: threading.Thread | None = None
@@ -168,7 +169,7 @@ class ControlLoop:
                 self._pending_stops.append((self.clock(), intent))
             self._wake.set()
             return Posted(True)
-        self._queue.put(intent)
+        self._queue.put((self.clock(), intent))
         return Posted(True)
 
     def start(self) -> None:
@@ -246,6 +247,7 @@ class ControlLoop:
         with self._stop_lock:
             stops, self._pending_stops = self._pending_stops, []
         for t_posted, intent in stops:
+            self._last_stop_t = max(self._last_stop_t, t_posted)
             self.robot.hold()
             now = self.clock()
             s = self.s
@@ -270,9 +272,11 @@ class ControlLoop:
     def _drain(self, state: RobotState) -> None:
         while True:
             try:
-                intent = self._queue.get_nowait()
+                t_posted, intent = self._queue.get_nowait()
             except queue.Empty:
                 return
+            if isinstance(intent, I.MOTION) and t_posted <= self._last_stop_t:
+                continue  # asked for before the stop: a stop cancels what was queued, not just what runs
             try:
                 self._apply(intent, state)
             except UserError as err:
@@ -372,7 +376,7 @@ class ControlLoop:
                 s.message = "at dressing_home"
                 if s.then_autonomous is not None:
                     start, s.then_autonomous = s.then_autonomous, None
-                    self._queue.put(start)
+                    self._queue.put((self.clock(), start))
             return q_next
         if s.mode == Mode.TELEOP:
             if s.jog is not None and self.clock() <= s.jog_expires:

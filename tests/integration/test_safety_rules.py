@@ -164,3 +164,17 @@ def test_estop_latches_until_the_controller_clears_it(make_loop):
     assert not loop.post(I.ClearEStop(8)).ok, "an observer cannot clear it"
     loop.post(I.ClearEStop(7))
     assert loop.step().mode == Mode.HOLD
+
+
+def test_a_stop_cancels_motion_queued_before_it(make_loop):
+    """A jog still in the queue when STOP arrives must not restart the motion on the next tick."""
+    loop = make_loop(render=False)
+    loop.step()
+    jog(loop, (0.0, 0.0, 0.008))
+    loop.post(I.Stop(None, "operator stop"))
+    held = loop.bus.latest().q_target.copy()
+    snap = loop.step()
+    assert snap.mode == Mode.HOLD, "the queued jog restarted teleop after the stop"
+    assert np.allclose(snap.q_target, held, atol=1e-9) or np.allclose(snap.q_target, snap.q, atol=1e-9)
+    jog(loop, (0.0, 0.0, 0.008))  # a jog asked for after the stop is honoured
+    assert loop.step().mode == Mode.TELEOP
