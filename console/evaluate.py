@@ -20,6 +20,7 @@ from console.perception.evaluation import auto_prompt
 from console.perception.oracle import oracle_masks
 from console.perception.pipeline import PerceptionPipeline
 from console.perception.segmenter import make_segmenter
+from console.policy.runner import PolicyObservation
 from console.robot.state import Phase, SceneTruth
 
 DT = 0.05
@@ -44,8 +45,6 @@ class PolicyController:
         self.prompted = False
 
     def act(self, obs) -> np.ndarray:
-        from console.policy.runner import PolicyObservation
-
         truth = SceneTruth(obs.object_ids, Phase.APPROACH, 0.0, None, False, False, obs.depth_m)
         if not self.prompted and self.pipeline.segmenter.needs_prompts:
             prompts, _ = auto_prompt(make_segmenter(self.segmenter), obs.rgb, oracle_masks(obs.object_ids))

@@ -38,6 +38,7 @@ from console.data.frame import EpisodeFrame, EpisodeMeta
 from console.errors import UserError
 from console.perception.pipeline import PerceptionPipeline, PerceptionResult
 from console.perception.prompts import PromptSet
+from console.policy.runner import PolicyObservation
 from console.robot.model import RobotModel
 from console.robot.state import OBJECTS, THUMB_TIP_FRAMES, Phase, RobotState
 from console.robot.teleop import TeleopMapper
@@ -468,8 +469,6 @@ class ControlLoop:
                                   state, kind="trial")
 
     def _autonomous_target(self, state: RobotState) -> np.ndarray | None:
-        from console.policy.runner import PolicyObservation
-
         s, run = self.s, self.s.autonomy
         if state.t - s.last_frame_t > self.safety.config.stale_perception_ms / 1e3:
             self._trip(f"stale_perception: no new mask for {(state.t - s.last_frame_t) * 1e3:.0f} ms")

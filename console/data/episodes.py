@@ -138,7 +138,20 @@ def _fsync_dir(folder: Path) -> None:
 RESERVE_FRAMES = 8  # uncompressed frames' worth of free disk a recording keeps in reserve
 
 
-class EpisodeWriter:
+class _CommitOnExit:
+    """``with writer:`` commits on a clean exit and keeps the partial file (as a crash would) otherwise."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abandon()
+
+
+class EpisodeWriter(_CommitOnExit):
     """Appends frames to a new episode file; ``close()`` commits it atomically under ``path``.
 
     Synchronous: ``append`` costs about 1.5 ms per frame at 128x96 and 3 ms at 256x192 with lzf (2-core
@@ -364,17 +377,9 @@ class EpisodeWriter:
         except OSError as err:
             raise UserError(f"cannot delete {self.partial}: {_short(err)}") from None
 
-    def __enter__(self) -> EpisodeWriter:
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abandon()
 
 
-class AsyncEpisodeWriter:
+class AsyncEpisodeWriter(_CommitOnExit):
     """``EpisodeWriter`` on a background thread: ``append`` only copies the frame onto a bounded queue.
 
     ``append`` costs about 0.1 ms (a copy of the frame). A crash loses the queued frames too, which only
@@ -474,14 +479,6 @@ class AsyncEpisodeWriter:
         self._stop_thread()
         return self._writer.abandon()
 
-    def __enter__(self) -> AsyncEpisodeWriter:
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abandon()
 
 
 # -- reading -------------------------------------------------------------------------------------

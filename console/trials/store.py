@@ -485,6 +485,15 @@ class TrialStore:
         ):
             raise UserError(f"no study session {session_id}; start a session first")
 
+    def _trial_start(self, participant_id, session_id, method, background, trial_index, variant, checkpoint,
+                     episode_path, started: float) -> tuple:
+        """The checked values of ``_TRIAL_START`` (shared by ``begin_trial`` and ``log_trial``)."""
+        self._check_trial_refs(participant_id, session_id, method, background, trial_index)
+        for name, value in (("variant", variant), ("checkpoint", checkpoint), ("episode path", episode_path)):
+            _check_text(name, value, 1000)
+        return (participant_id, session_id, method, variant, checkpoint, background, trial_index, started,
+                str(episode_path))
+
     @_locked
     def begin_trial(
         self,
@@ -500,25 +509,13 @@ class TrialStore:
         started_unix: float | None = None,
     ) -> Trial:
         """Log a trial as open (running); ``finish_trial`` adds its outcome."""
-        self._check_trial_refs(participant_id, session_id, method, background, trial_index)
-        for name, value in (("variant", variant), ("checkpoint", checkpoint), ("episode path", episode_path)):
-            _check_text(name, value, 1000)
         started = time.time() if started_unix is None else _check_float("start time", started_unix)
+        start = self._trial_start(participant_id, session_id, method, background, trial_index, variant,
+                                  checkpoint, episode_path, started)
         try:
             cur = self._write(
-                "INSERT INTO trials (participant_id, session_id, method, variant, checkpoint, background,"
-                " trial_index, started_unix, episode_path) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (
-                    participant_id,
-                    session_id,
-                    method,
-                    variant,
-                    checkpoint,
-                    background,
-                    trial_index,
-                    started,
-                    str(episode_path),
-                ),
+                f"INSERT INTO trials ({', '.join(_TRIAL_START)}) VALUES ({', '.join('?' * len(_TRIAL_START))})",
+                start,
             )
         except sqlite3.IntegrityError as err:
             raise UserError(f"trial not logged: {err}") from None
@@ -544,9 +541,7 @@ class TrialStore:
         if episode_path is not None:
             _check_text("episode path", episode_path, 1000)
         cur = self._write(
-            "UPDATE trials SET ended_unix=?, insert_success=?, dress_success=?, failure_mode=?, failure_note=?,"
-            " aborted=?, abort_reason=?, max_tactile_toe_insertion_n=?, max_tactile_toe_to_heel_n=?,"
-            " max_tactile_heel_to_ankle_n=?, safety_trips=?, episode_path=COALESCE(?, episode_path)"
+            f"UPDATE trials SET ended_unix=?, {_OUTCOME_SET}, episode_path=COALESCE(?, episode_path)"
             " WHERE trial_id=? AND ended_unix IS NULL",
             (ended, *_outcome_values(outcome), None if episode_path is None else str(episode_path), trial_id),
         )
@@ -561,9 +556,7 @@ class TrialStore:
         if self.trial(trial_id).is_open:
             raise UserError(f"trial {trial_id} is still open; finish it first")
         self._write(
-            "UPDATE trials SET insert_success=?, dress_success=?, failure_mode=?, failure_note=?,"
-            " aborted=?, abort_reason=?, max_tactile_toe_insertion_n=?, max_tactile_toe_to_heel_n=?,"
-            " max_tactile_heel_to_ankle_n=?, safety_trips=? WHERE trial_id=?",
+            f"UPDATE trials SET {_OUTCOME_SET} WHERE trial_id=?",
             (*_outcome_values(outcome), trial_id),
         )
         return self.trial(trial_id)
@@ -585,34 +578,18 @@ class TrialStore:
         ended_unix: float | None = None,
     ) -> Trial:
         """Log a complete trial in one transaction."""
-        self._check_trial_refs(participant_id, session_id, method, background, trial_index)
         _validate_outcome(outcome)
         now = time.time()
         started = now if started_unix is None else _check_float("start time", started_unix)
         ended = max(now, started) if ended_unix is None else _check_float("end time", ended_unix)
+        start = self._trial_start(participant_id, session_id, method, background, trial_index, variant,
+                                  checkpoint, episode_path, started)
         if ended < started:
             raise UserError("a trial cannot end before it started")
-        for name, value in (("variant", variant), ("checkpoint", checkpoint), ("episode path", episode_path)):
-            _check_text(name, value, 1000)
+        columns = (*_TRIAL_START, "ended_unix", *_OUTCOME_COLUMNS)
         cur = self._write(
-            "INSERT INTO trials (participant_id, session_id, method, variant, checkpoint, background,"
-            " trial_index, started_unix, episode_path, ended_unix, insert_success, dress_success, failure_mode,"
-            " failure_note, aborted, abort_reason, max_tactile_toe_insertion_n, max_tactile_toe_to_heel_n,"
-            " max_tactile_heel_to_ankle_n, safety_trips)"
-            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (
-                participant_id,
-                session_id,
-                method,
-                variant,
-                checkpoint,
-                background,
-                trial_index,
-                started,
-                str(episode_path),
-                ended,
-                *_outcome_values(outcome),
-            ),
+            f"INSERT INTO trials ({', '.join(columns)}) VALUES ({', '.join('?' * len(columns))})",
+            (*start, ended, *_outcome_values(outcome)),
         )
         return self.trial(cur.lastrowid)
 
@@ -701,6 +678,16 @@ _TRIAL_COLUMNS = (
     " max_tactile_toe_insertion_n, max_tactile_toe_to_heel_n, max_tactile_heel_to_ankle_n, safety_trips,"
     " episode_path"
 )
+
+
+_TRIAL_START = ("participant_id", "session_id", "method", "variant", "checkpoint", "background", "trial_index",
+                "started_unix", "episode_path")
+"""Columns a trial has from the moment it begins (``_trial_start`` gives their values)."""
+_OUTCOME_COLUMNS = ("insert_success", "dress_success", "failure_mode", "failure_note", "aborted", "abort_reason",
+                    "max_tactile_toe_insertion_n", "max_tactile_toe_to_heel_n", "max_tactile_heel_to_ankle_n",
+                    "safety_trips")
+"""Columns of a finished trial's outcome, in ``_outcome_values`` order."""
+_OUTCOME_SET = ", ".join(f"{c}=?" for c in _OUTCOME_COLUMNS)
 
 
 def _statements(script: str) -> list[str]:
