@@ -100,6 +100,7 @@ class PolicyDataset:
     lengths: tuple[int, ...] = ()  # frames per episode before padding
     conditions: tuple[dict, ...] = field(default=())  # per episode: foot length, angle, background, ...
     skipped: tuple[str, ...] = ()  # unfinished or corrupted files left out by load_demos
+    command: np.ndarray | None = None  # (N, T, J) rad, the arm targets sent at each tick (when recorded)
 
     def __post_init__(self):
         n, t = self.images.shape[:2]
@@ -122,12 +123,25 @@ class PolicyDataset:
         idx = list(idx)
         pick = lambda seq: tuple(seq[i] for i in idx) if seq else ()  # noqa: E731
         return PolicyDataset(self.images[idx], self.angle[idx], self.torque[idx], self.tactile[idx],
-                             pick(self.names), pick(self.lengths), pick(self.conditions))
+                             pick(self.names), pick(self.lengths), pick(self.conditions),
+                             command=None if self.command is None else self.command[idx])
 
-    def normalized(self, norm: Normalizer) -> dict[str, np.ndarray]:
-        """Network inputs/targets: images plus the vectors mapped to [0, 1] by ``norm``."""
+    def normalized(self, norm: Normalizer, angle_target: str = "measured") -> dict[str, np.ndarray]:
+        """Network inputs/targets: images plus the vectors mapped to [0, 1] by ``norm``.
+
+        ``angle_target="command"`` adds ``angle_target``: at step t + 1 the target sent at t. A
+        compliant joint (joint 7) lags its target, so a policy that learned the next *measured* angle
+        and sends it as the target lags twice; learning the command avoids that.
+        """
         out = {"images": self.images}
         out.update({n: norm.normalize(n, getattr(self, n)) for n in VECTORS})
+        if angle_target == "command":
+            if self.command is None:
+                raise UserError("these episodes carry no commands; train with the measured angle as target")
+            target = np.concatenate([self.angle[:, :1], self.command[:, :-1]], 1)
+            out["angle_target"] = norm.normalize("angle", target)
+        elif angle_target != "measured":
+            raise UserError(f"unknown angle target {angle_target!r}; choose measured or command")
         return out
 
     def summary(self) -> dict:
@@ -145,7 +159,7 @@ class PolicyDataset:
         """
         if not episodes:
             raise UserError("policy data: no episodes")
-        per = []
+        per, commands = [], []
         for ep in episodes:
             md = ep.get("masked_depth")
             if md is None and "masks" in ep and "depth" in ep and config.variant != "no_dam":
@@ -156,11 +170,14 @@ class PolicyDataset:
             if len(lengths) != 1:
                 raise UserError(f"policy data: episode arrays have different lengths {sorted(lengths)}")
             per.append((imgs, vec))
+            commands.append(None if ep.get("command") is None else np.asarray(ep["command"], np.float32))
         t = max(len(imgs) for imgs, _ in per)
         pad = lambda a: np.concatenate([a, np.repeat(a[-1:], t - len(a), 0)]) if len(a) < t else a  # noqa: E731
+        command = None if any(c is None for c in commands) else np.stack([pad(c) for c in commands])
         return cls(np.stack([pad(i) for i, _ in per]),
                    *(np.stack([pad(v[n]) for _, v in per]) for n in VECTORS),
-                   names=tuple(names), lengths=tuple(len(i) for i, _ in per), conditions=tuple(conditions))
+                   names=tuple(names), lengths=tuple(len(i) for i, _ in per), conditions=tuple(conditions),
+                   command=command)
 
 
 def masked_depth(masks: np.ndarray, depth: np.ndarray) -> np.ndarray:
@@ -183,7 +200,7 @@ def load_demos(folder: str | Path, config) -> PolicyDataset:
     episodes, names, conditions = [], [], []
     for path in paths:
         with open_episode(path) as ep:
-            episodes.append({f: ep.array(f) for f in (*need, "q", "tau", "tactile")})
+            episodes.append({f: ep.array(f) for f in (*need, "q", "tau", "tactile", "command")})
             m = ep.meta
         names.append(path.name)
         conditions.append({"foot_length_cm": m.foot_length_cm, "foot_angle_deg": m.foot_angle_deg,

@@ -59,6 +59,9 @@ class TrainConfig:
     image_noise: float = 0.02
     held_out: int = 2  # episodes kept out for checkpoint selection
     clip_grad: float = 1.0  # max gradient norm; 0 = none
+    # "measured" (the paper: the angle at t + 1) or "command" (the target sent at t). Joint 7 is compliant
+    # and lags its target, so sending a learned *measured* angle as the next target lags twice.
+    angle_target: str = "measured"
     threads: int = 1  # measured: on a shared 2-core machine 2 threads were 3x slower than 1
     seed: int = 0
     resume_every_s: float = 20.0  # how often <out>.resume is rewritten (and after the last epoch)
@@ -68,8 +71,9 @@ PRESETS: dict[str, tuple[PolicyConfig, TrainConfig]] = {
     # The paper's network and schedule (10,000 epochs; full BPTT fits a GPU, not this CPU).
     "paper": (PolicyConfig(), TrainConfig()),
     # Sized for 2 CPU cores, ~30 min, < 6 GB on 12 demos x 210 steps (measurements in the module docstring).
+    # Learns the command sent each tick as the next angle (see TrainConfig.angle_target).
     "default": (PolicyConfig(image_size=32, channels=(8, 16)),
-                TrainConfig(epochs=200, batch_size=5, window=30, keypoint_warmup_epochs=20)),
+                TrainConfig(epochs=200, batch_size=5, window=30, keypoint_warmup_epochs=20, angle_target="command")),
     # Seconds, for tests and smoke runs.
     "tiny": (PolicyConfig(image_size=16, keypoints=3, channels=(4, 8), hidden=16, union_hidden=8, flat_hidden=16),
              TrainConfig(epochs=3, batch_size=2, window=10, keypoint_warmup_epochs=1, held_out=1)),
@@ -119,12 +123,16 @@ def weighted(terms: dict, w: LossWeights, keypoint_scale: float) -> torch.Tensor
 
 def window_loss(model: PolicyModel, inputs: dict, clean: dict, t0: int, t1: int, state, weights: LossWeights,
                 keypoint_scale: float):
-    """Loss of one window: steps t0 .. t1-1 on (noisy) ``inputs`` against ``clean`` targets t0+1 .. t1.
+    """Loss of one window: steps t0 .. t1-1 on (noisy) ``inputs`` against ``clean`` targets t0+1 .. t1
+    (``clean["angle_target"]``, when present, replaces the angle target).
 
     Returns (weighted loss, terms, state after step t1 - 1).
     """
     pred, enc, state = model.forward_window(inputs, t0, t1, state)
-    terms = loss_terms(pred, enc, {k: v[:, t0 + 1 : t1 + 1] for k, v in clean.items()})
+    targets = {k: v[:, t0 + 1 : t1 + 1] for k, v in clean.items()}
+    if "angle_target" in targets:
+        targets["angle"] = targets.pop("angle_target")
+    terms = loss_terms(pred, enc, targets)
     return weighted(terms, weights, keypoint_scale), terms, state
 
 
@@ -142,7 +150,7 @@ def noisy(inputs: dict, cfg: TrainConfig, gen: torch.Generator) -> dict:
     out = {}
     for name, x in inputs.items():
         std = cfg.image_noise if name == "images" else cfg.vector_noise
-        out[name] = x + std * torch.randn(x.shape, generator=gen) if std > 0 else x
+        out[name] = x + std * torch.randn(x.shape, generator=gen) if std > 0 and name != "angle_target" else x
     return out
 
 
@@ -181,8 +189,8 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
     train_idx, held_idx = held_out_split(dataset, tc.held_out, tc.seed)
     train_set = dataset.subset(train_idx)
     norm = Normalizer.fit({n: getattr(train_set, n) for n in VECTORS})
-    train_data = to_tensors(train_set.normalized(norm))
-    held_data = to_tensors(dataset.subset(held_idx).normalized(norm)) if held_idx else None
+    train_data = to_tensors(train_set.normalized(norm, tc.angle_target))
+    held_data = to_tensors(dataset.subset(held_idx).normalized(norm, tc.angle_target)) if held_idx else None
     model = PolicyModel(config)
     opt = torch.optim.Adam(model.parameters(), lr=tc.lr, eps=tc.eps)
     rng = np.random.default_rng(tc.seed)

@@ -1,17 +1,21 @@
 """The scripted expert: thumb-tip waypoints in the foot frame, turned into joint targets by IK.
 
 The motion follows notes/sim.md section 8 stretched to the demos' 210 ticks: gather the thumbs into
-the opening beyond the toe, approach, stretch the opening, slide it from the toe to the heel and up to
-the ankle, then hold. Both of the paper's motion patterns appear: the main motion is ``parallel`` (both
-thumbs advance together); around the heel, where the friction is highest, the thumbs ``alternate``
-(one leads by a centimetre or two, swapping every half second). A seeded rng adds waypoint and timing
-noise. ``ExpertKnobs`` perturb the motion so each failure rule of the sock model can be provoked.
+the opening, approach the toe, stretch the opening, slide it from the toe to the heel and up to the
+ankle, then hold. The gather ends at one pre-pose for every condition (in front of a reference foot),
+and the approach from there bends toward this foot's toe: the large, fast first motion is then the
+same in every demo, and what differs between foot angles and sizes is a slower approach that a
+policy can steer from what it sees (docs/policy.md: with a gather that differed per foot angle, the
+learned policy ignored the camera). Both of the paper's motion patterns appear: the main motion is
+``parallel`` (both thumbs advance together); around the heel, where the friction is highest, the
+thumbs ``alternate`` (one leads by a centimetre or two, swapping every half second). A seeded rng adds
+waypoint and timing noise. ``ExpertKnobs`` perturb the motion so each failure rule of the sock model can be provoked.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -34,6 +38,7 @@ IK_ITERS = 4  # per tick; the targets move a few mm a tick
 PRE_IK_ITERS = 300
 GATHER_WIDE_M = 0.25  # the gather passes through a wide posture so the hands never cross
 HAND_PITCH_DEG = 30.0  # the hands lean this far back from pointing along the sock path
+GATHER_REFERENCE = {"foot_length_cm": 19.0, "foot_angle_deg": 40.0}  # the foot the common pre-pose is in front of
 HAND_FRAMES = ("left_hand/base_link", "right_hand/base_link")
 PALM_FRAMES = ("left_hand/palm_link", "right_hand/palm_link")
 
@@ -91,6 +96,7 @@ class ScriptedExpert:
     def reset(self, condition: SceneCondition, seed: int = 0) -> None:
         self.condition = condition
         self.foot = FootModel.of(condition)
+        self.reference_foot = FootModel.of(replace(condition, **GATHER_REFERENCE))
         rng = np.random.default_rng([int(seed), 0x5EC])
         k = self.knobs
         durations = np.array([GATHER_TICKS, APPROACH_TICKS, STRETCH_TICKS,
@@ -143,10 +149,11 @@ class ScriptedExpert:
             lead = ALTERNATE_LEAD_M * (1 if (tick // ALTERNATE_SWAP_TICKS) % 2 == 0 else -1)
         return ThumbPlan(s, width, k.lateral_m, lift, lead, math.radians(k.tilt_deg) + self.angle_noise, pattern)
 
-    def thumb_targets(self, tick: int, T_world_foot: np.ndarray) -> np.ndarray:
-        """(2, 3) world targets of the left and right thumb tips at a tick."""
+    def thumb_targets(self, tick: int, T_world_foot: np.ndarray, foot: FootModel | None = None) -> np.ndarray:
+        """(2, 3) world targets of the left and right thumb tips at a tick (on ``foot``'s path, default
+        this episode's foot; ``T_world_foot`` is that foot's frame)."""
         p = self.plan(tick)
-        f = self.foot
+        f = foot or self.foot
         c = f.path_point(p.s) + self.offset + np.array([0.0, p.lateral, 0.0]) + f.path_up(p.s) * p.lift
         # left thumb is on the world's +y side, which is the foot frame's -y
         side = np.array([math.sin(p.tilt), -math.cos(p.tilt), 0.0])
@@ -159,7 +166,7 @@ class ScriptedExpert:
         pts = np.stack([left, right])
         return pts @ T_world_foot[:3, :3].T + T_world_foot[:3, 3]
 
-    def hand_targets(self, thumbs: np.ndarray, T_world_foot: np.ndarray) -> np.ndarray:
+    def hand_targets(self, thumbs: np.ndarray, T_world_foot: np.ndarray, foot: FootModel | None = None) -> np.ndarray:
         """(2, 3) world targets of the hand bases: each hand upright over its thumb, the thumb pointing
         inward, so the hands stay clear of each other while the thumbs are a few centimetres apart."""
         if self._thumb_in_hand is None:
@@ -170,9 +177,10 @@ class ScriptedExpert:
             self._palm_in_hand = np.stack([
                 (np.linalg.inv(self.model.frame_pose(q, h)) @ self.model.frame_pose(q, t))[:3, 3]
                 for h, t in zip(HAND_FRAMES, PALM_FRAMES, strict=True)])
+        f = foot or self.foot
         y = np.array([0.0, 1.0, 0.0])
         b = math.radians(HAND_PITCH_DEG)
-        z = T_world_foot[:3, :3] @ (-math.cos(b) * self.foot.path_tangent(0.0) + math.sin(b) * self.foot.path_up(0.0))
+        z = T_world_foot[:3, :3] @ (-math.cos(b) * f.path_tangent(0.0) + math.sin(b) * f.path_up(0.0))
         z = z - (z @ y) * y
         z /= np.linalg.norm(z)
         R = np.stack([np.cross(y, z), y, z], axis=1)
@@ -197,9 +205,8 @@ class ScriptedExpert:
         if tick < self.bounds[1]:  # gather: joint-space blend through postures solved once, offline
             if self._pre_q is None:
                 self._start_q = self._last_q.copy()
-                end = int(math.ceil(self.bounds[1]))
-                self._mid_q = self.ik.solve(self._last_q, self._goal(end, T, GATHER_WIDE_M), max_iters=PRE_IK_ITERS).q
-                self._pre_q = self.ik.solve(self._mid_q, self._goal(end, T), max_iters=PRE_IK_ITERS).q
+                self._mid_q = self.ik.solve(self._last_q, self._reference_goal(GATHER_WIDE_M), max_iters=PRE_IK_ITERS).q
+                self._pre_q = self.ik.solve(self._mid_q, self._reference_goal(), max_iters=PRE_IK_ITERS).q
             u = (tick + 1) / self.bounds[1]
             if u < 0.5:
                 q = self._start_q + (self._mid_q - self._start_q) * _smooth(2 * u)
@@ -207,18 +214,29 @@ class ScriptedExpert:
                 q = self._mid_q + (self._pre_q - self._mid_q) * _smooth(2 * u - 1)
             self._last_q = q
             return q.copy()
-        res = self.ik.solve(self._last_q, self._goal(tick, T), max_iters=IK_ITERS, dt=DT)
+        goal = self._goal(tick, T)
+        if tick < self.bounds[2]:  # approach: bend from the common pre-pose onto this foot's path
+            u = _smooth((tick + 1 - self.bounds[1]) / (self.bounds[2] - self.bounds[1]))
+            ref = self._reference_goal()
+            goal = {k: (1.0 - u) * ref[k] + u * v for k, v in goal.items()}
+        res = self.ik.solve(self._last_q, goal, max_iters=IK_ITERS, dt=DT)
         self._last_q = res.q
         return res.q.copy()
 
-    def _goal(self, tick: int, T_world_foot: np.ndarray, width: float | None = None) -> dict[str, np.ndarray]:
+    def _reference_goal(self, width: float | None = None) -> dict[str, np.ndarray]:
+        """The common pre-pose: where the gather ends in front of the reference foot (this foot's opening width)."""
+        end = int(math.ceil(self.bounds[1]))
+        return self._goal(end, self.reference_foot.T_world_foot(0.0), width, self.reference_foot)
+
+    def _goal(self, tick: int, T_world_foot: np.ndarray, width: float | None = None,
+              foot: FootModel | None = None) -> dict[str, np.ndarray]:
         """IK targets of a tick: both thumb tips, and the hand bases and palms that fix the hands'
         orientation; ``width`` overrides the opening width (the wide first stage of the gather)."""
-        thumbs = self.thumb_targets(tick, T_world_foot)
+        thumbs = self.thumb_targets(tick, T_world_foot, foot)
         if width is not None:
             c, half = thumbs.mean(axis=0), (thumbs[0] - thumbs[1]) / 2
             thumbs = c + np.stack([half, -half]) * (width / max(2 * float(np.linalg.norm(half)), 1e-6))
-        base, palm = self.hand_targets(thumbs, T_world_foot)
+        base, palm = self.hand_targets(thumbs, T_world_foot, foot)
         goal = dict(zip(THUMB_TIP_FRAMES, thumbs, strict=True))
         goal.update(zip(HAND_FRAMES, base, strict=True))
         goal.update(zip(PALM_FRAMES, palm, strict=True))

@@ -33,6 +33,25 @@ def test_expert_dresses_and_finishes_within_the_demo_length(robot_model, world):
     assert ScriptedExpert(robot_model, COND, 0).finish_tick <= 215
 
 
+def test_the_gather_ends_at_one_pre_pose_and_the_approach_bends_toward_each_foot(robot_model):
+    from console.sim.expert import ScriptedExpert
+
+    def joints(angle, ticks=60):
+        cond = SceneCondition(foot_length_cm=19.0, foot_angle_deg=angle)
+        w = DressingWorld(robot_model, cond, 0)
+        step, ex, out = w.reset(cond, 0), ScriptedExpert(robot_model, cond, 0), []
+        for _ in range(ticks):
+            step = w.step(ex.act(step))
+            out.append(step.q.copy())
+        return np.array(out), int(ex.bounds[1])
+
+    (a, gathered), (b, _) = joints(30.0), joints(50.0)
+    # the same up to joint 7's compliance under the sock's slightly different pull (< 1 mrad); a
+    # longer foot's sock only has a wider opening
+    assert np.abs(a[:gathered] - b[:gathered]).max() < 1e-3
+    assert np.abs(a[-1] - b[-1]).max() > 0.2  # by the end of the approach the arms follow each foot
+
+
 @pytest.mark.parametrize(("knob", "bad", "mild", "failure"), [
     ("stretch", 0.6, 0.92, "toe_snag"),
     ("narrow_after_toe", 0.85, 0.97, "snag_stall"),

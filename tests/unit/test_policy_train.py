@@ -76,6 +76,25 @@ def test_windows_carry_the_state_so_predictions_match_one_long_window():
     assert torch.allclose(torch.cat([first["angle"], second["angle"]], 1), whole["angle"], atol=1e-6)
 
 
+def test_the_command_as_angle_target_is_the_target_sent_one_step_earlier():
+    eps = synthetic_episodes(2, 6, 24, 32, seed=1)
+    for ep in eps:
+        ep["command"] = ep["q"] + 0.01  # a lagging joint: the measured angle trails its target
+    ds = PolicyDataset.from_sequences(CFG, eps)
+    norm = Normalizer.fit({n: getattr(ds, n) for n in VECTORS})
+    data = ds.normalized(norm, "command")
+    assert np.allclose(norm.denormalize("angle", data["angle_target"][:, 1:]), ds.command[:, :-1], atol=1e-5)
+    assert np.allclose(data["angle_target"][:, 0], data["angle"][:, 0])
+    model = PolicyModel(CFG)
+    t = tensors(ds)
+    t["angle_target"] = torch.from_numpy(data["angle_target"])
+    _, terms, _ = window_loss(model, t, t, 0, 5, None, LossWeights(), 1.0)
+    pred, _, _ = model.forward_window(t, 0, 5, None)
+    assert terms["angle"].item() == pytest.approx(torch.mean((pred["angle"] - t["angle_target"][:, 1:6]) ** 2).item(), rel=1e-5)
+    with pytest.raises(UserError, match="no commands"):
+        tiny_dataset().normalized(norm, "command")
+
+
 def test_window_bounds_cover_every_prediction_once():
     for steps, window, offset in [(210, 30, 30), (210, 30, 7), (6, 10, 3), (11, 0, 1)]:
         b = window_bounds(steps, window, offset)
