@@ -46,8 +46,7 @@ def test_the_gather_ends_at_one_pre_pose_and_the_approach_bends_toward_each_foot
         return np.array(out), int(ex.bounds[1])
 
     (a, gathered), (b, _) = joints(30.0), joints(50.0)
-    # the same up to joint 7's compliance under the sock's slightly different pull (< 1 mrad); a
-    # longer foot's sock only has a wider opening
+    # the same up to joint 7's compliance under the sock's slightly different pull (< 1 mrad)
     assert np.abs(a[:gathered] - b[:gathered]).max() < 1e-3
     assert np.abs(a[-1] - b[-1]).max() > 0.2  # by the end of the approach the arms follow each foot
 
