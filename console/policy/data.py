@@ -234,7 +234,7 @@ def synthetic_episodes(count: int, steps: int, height: int = 48, width: int = 64
 
     A foot disc sits at a per-episode position; a sock disc moves toward it and then along it. The arm
     angles follow the sock's image position, torques and tactile rise once the discs overlap. Arrays are
-    in the episode-file layout: masks (T, 2, H, W) bool, depth (T, H, W), rgb, q, tau, tactile.
+    in the episode-file layout: masks (T, 2, H, W) bool, depth (T, H, W), rgb, q, tau, tactile, command.
     """
     rng = np.random.default_rng(seed)
     rows, cols = np.mgrid[0:height, 0:width].astype(np.float32)
@@ -262,6 +262,8 @@ def synthetic_episodes(count: int, steps: int, height: int = 48, width: int = 64
         rgb[..., 1] = masks[:, 1] * 180
         rgb[..., 2] = 40
         noise = lambda a, std: (a + rng.normal(0, std, a.shape)).astype(np.float32)  # noqa: E731
+        command = np.concatenate([q[1:], q[-1:]]).astype(np.float32)  # the target sent: the next angle
         out.append({"masks": masks, "depth": np.clip(depth, 0, 1).astype(np.float32), "rgb": rgb,
-                    "q": noise(q, 0.005), "tau": noise(tau, 0.05), "tactile": noise(tactile, 0.2)})
+                    "q": noise(q, 0.005), "tau": noise(tau, 0.05), "tactile": noise(tactile, 0.2),
+                    "command": command})
     return out

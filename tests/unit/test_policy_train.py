@@ -91,8 +91,10 @@ def test_the_command_as_angle_target_is_the_target_sent_one_step_earlier():
     _, terms, _ = window_loss(model, t, t, 0, 5, None, LossWeights(), 1.0)
     pred, _, _ = model.forward_window(t, 0, 5, None)
     assert terms["angle"].item() == pytest.approx(torch.mean((pred["angle"] - t["angle_target"][:, 1:6]) ** 2).item(), rel=1e-5)
+    for ep in eps:
+        del ep["command"]
     with pytest.raises(UserError, match="no commands"):
-        tiny_dataset().normalized(norm, "command")
+        PolicyDataset.from_sequences(CFG, eps).normalized(norm, "command")
 
 
 def test_window_bounds_cover_every_prediction_once():
