@@ -146,11 +146,13 @@ def window_bounds(steps: int, window: int, offset: int) -> list[tuple[int, int]]
     return list(zip(cuts[:-1], cuts[1:], strict=True))
 
 
-def noisy(inputs: dict, cfg: TrainConfig, gen: torch.Generator) -> dict:
-    out = {}
-    for name, x in inputs.items():
+def noisy(data: dict, cfg: TrainConfig, gen: torch.Generator) -> dict:
+    """Noise on the network's inputs (images and vectors); anything else (targets) passes through."""
+    out = dict(data)
+    for name in ("images", *VECTORS):
         std = cfg.image_noise if name == "images" else cfg.vector_noise
-        out[name] = x + std * torch.randn(x.shape, generator=gen) if std > 0 and name != "angle_target" else x
+        if std > 0:
+            out[name] = data[name] + std * torch.randn(data[name].shape, generator=gen)
     return out
 
 

@@ -113,6 +113,7 @@ class ScriptedExpert:
         self._pre_q: np.ndarray | None = None
         self._start_q: np.ndarray | None = None
         self._mid_q: np.ndarray | None = None
+        self._reference: dict[str, np.ndarray] | None = None
 
     @property
     def finish_tick(self) -> int:
@@ -217,8 +218,9 @@ class ScriptedExpert:
         goal = self._goal(tick, T)
         if tick < self.bounds[2]:  # approach: bend from the common pre-pose onto this foot's path
             u = _smooth((tick + 1 - self.bounds[1]) / (self.bounds[2] - self.bounds[1]))
-            ref = self._reference_goal()
-            goal = {k: (1.0 - u) * ref[k] + u * v for k, v in goal.items()}
+            if self._reference is None:  # the same every approach tick of the episode
+                self._reference = self._reference_goal()
+            goal = {k: (1.0 - u) * self._reference[k] + u * v for k, v in goal.items()}
         res = self.ik.solve(self._last_q, goal, max_iters=IK_ITERS, dt=DT)
         self._last_q = res.q
         return res.q.copy()
