@@ -1,7 +1,8 @@
 """A gamepad in the operator's browser drives the robot through the same paths as the Teleop buttons.
 
 viser 1.1.1 reads no gamepads and offers no custom client->server channel, so two private pieces are
-used (pinned viser; tests/e2e/test_gamepad.py fails if either breaks):
+used, both through console/ui/viser_private.py (pinned viser; tests/unit/test_viser_private.py and
+tests/e2e/test_gamepad.py fail if either breaks):
 
 1. ``webassets/gamepad.js`` is run in the page by a ``RunJavascriptMessage`` queued on this client's
    own websocket connection (what viser itself does to ship plotly.js);
@@ -26,13 +27,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import viser
-from viser import _messages
 
 from console.control import intents as I
 from console.errors import UserError
 from console.robot.gamepad import L1, R1, GamepadCommand, GamepadMapper, GamepadSample
 from console.robot.teleop import JogCommand, Pattern
 from console.ui.context import UiContext
+from console.ui.viser_private import gui_uuid, run_javascript
 
 SCRIPT = Path(__file__).resolve().parents[2] / "webassets" / "gamepad.js"
 MAX_REPORT_CHARS = 4000
@@ -143,13 +144,13 @@ class GamepadBridge:
     # ---- browser side ---------------------------------------------------------------------------
 
     def script(self) -> str:
-        config = {"uuid": self.channel._impl.uuid, "period_ms": round(self.period_s * 1000),
+        config = {"uuid": gui_uuid(self.channel), "period_ms": round(self.period_s * 1000),
                   "heartbeat_ms": 1000}
         return SCRIPT.read_text() + f"\ninstall({json.dumps(config)});\n"
 
     def inject(self) -> None:
         """(Re)start the polling script in this client's page (private viser API, see module doc)."""
-        self.client._websock_connection.queue_message(_messages.RunJavascriptMessage(source=self.script()))
+        run_javascript(self.client, self.script())
 
     # ---- server side ----------------------------------------------------------------------------
 

@@ -16,6 +16,7 @@ import pytest
 from console.errors import UserError
 from console.robot.gamepad import CIRCLE, CROSS, L1, TRIANGLE
 from console.ui.gamepad_bridge import describe, parse_report
+from console.ui.viser_private import GuiUpdateMessage, gui_uuid
 
 NB = 17
 
@@ -93,10 +94,8 @@ class Browser:
             self.scripts.append(m["source"])
 
     def send(self, text: str) -> None:
-        from viser import _messages
-
         n = self.bridge.reports
-        self.viewer.send(_messages.GuiUpdateMessage(self.bridge.channel._impl.uuid, {"value": text}))
+        self.viewer.send(GuiUpdateMessage(gui_uuid(self.bridge.channel), {"value": text}))
         _wait(lambda: self.bridge.reports > n)
 
 
@@ -114,7 +113,7 @@ def test_pad_jogs_toggles_records_and_observers_are_refused(console):
     ctrl = Browser(app, viewers)
     obs = Browser(app, viewers)
     assert app.roles.controller == ctrl.id
-    _wait(lambda: any("install(" in s and ctrl.bridge.channel._impl.uuid in s for s in ctrl.scripts))
+    _wait(lambda: any("install(" in s and gui_uuid(ctrl.bridge.channel) in s for s in ctrl.scripts))
 
     step = ctrl.bridge.mapper.step_m
     start = app.loop.bus.latest().thumb_tips.copy()
@@ -188,11 +187,9 @@ def test_stale_and_garbage_reports_are_ignored(console):
     app, viewers = console
     b = Browser(app, viewers)
     b.send(report(5))
-    from viser import _messages
-
     n = b.bridge.reports
-    b.viewer.send(_messages.GuiUpdateMessage(b.bridge.channel._impl.uuid, {"value": report(4, ly=-1.0)}))
-    b.viewer.send(_messages.GuiUpdateMessage(b.bridge.channel._impl.uuid, {"value": "not json"}))
+    b.viewer.send(GuiUpdateMessage(gui_uuid(b.bridge.channel), {"value": report(4, ly=-1.0)}))
+    b.viewer.send(GuiUpdateMessage(gui_uuid(b.bridge.channel), {"value": "not json"}))
     b.send(report(6))
     assert b.bridge.reports == n + 1, "the older report and the garbage were dropped"
     assert b.bridge.last_report.seq == 6

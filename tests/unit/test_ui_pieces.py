@@ -1,4 +1,4 @@
-"""The UI's pure pieces: ray -> pixel, overlay composition, and the fast robot updater vs viser's own."""
+"""The UI's pure pieces: ray -> pixel and overlay composition (the robot view: test_robot_view.py)."""
 
 import numpy as np
 import pytest
@@ -34,25 +34,3 @@ def test_overlay_draws_masks_in_object_colours_and_prompts_at_their_pixels():
     assert np.allclose(inside, np.array(OBJECT_COLORS["sock"]) // 2, atol=1)
     assert img[40, 60].any(), "the positive prompt marker is drawn at (u, v) * scale"
 
-
-def test_fast_robot_view_matches_update_cfg(robot_model):
-    import viser
-    from viser.extras import ViserUrdf
-
-    from console.ui.robot_view import RobotView
-
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        view = RobotView(server, robot_model, root="/fast")
-        reference = ViserUrdf(server, robot_model.urdf, root_node_name="/ref")
-        rng = np.random.default_rng(0)
-        q = robot_model.lower + rng.random(robot_model.n) * (robot_model.upper - robot_model.lower)
-        view.update(q)
-        reference.update_cfg(robot_model.urdf_cfg(q))
-        for ours, theirs in zip(view.viser_urdf._joint_frames, reference._joint_frames, strict=True):
-            assert np.allclose(ours.position, theirs.position, atol=1e-6)
-            w1, w2 = np.asarray(ours.wxyz), np.asarray(theirs.wxyz)
-            assert min(np.abs(w1 - w2).max(), np.abs(w1 + w2).max()) < 1e-6
-        assert view.update(q) == 0, "nothing moved, nothing is sent"
-    finally:
-        server.stop()
