@@ -30,7 +30,7 @@ from console.robot.ik import DualArmIK
 from console.robot.model import RobotModel
 from console.robot.teleop import TeleopMapper
 from console.threads import lower_priority
-from console.ui.study import StudyContext
+from console.trials.study import StudyContext
 
 
 @dataclass(frozen=True)
@@ -96,13 +96,22 @@ def build_pipeline(options: AppOptions) -> PerceptionPipeline:
 
 
 def load_runner(name: str):
-    """A PolicyRunner for a checkpoint ('shipped' or a path); UserError when it cannot be loaded."""
+    """A PolicyRunner for a checkpoint ('shipped' or a path); UserError when it cannot be loaded.
+
+    The runner carries ``name`` (the file name) and ``sha256`` (hex digest of the file's bytes, computed
+    once here): the study log records both for every trial it runs."""
+    import hashlib
+
     from console.policy.checkpoint import load_checkpoint, resolve_checkpoint
     from console.policy.runner import PolicyRunner
 
     path = resolve_checkpoint(name)
     runner = PolicyRunner(load_checkpoint(path))
     runner.name = path.name
+    try:
+        runner.sha256 = hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as err:
+        raise UserError(f"cannot read checkpoint {path}: {err.strerror}") from None
     return runner
 
 
@@ -167,7 +176,7 @@ class ConsoleApp:
         self.camera_size = (w, w * 3 // 4)
         self.robot = build_robot(options, self.model, self.camera_size)
         self.pipeline = build_pipeline(options)
-        self.policy, self.policy_note = initial_policy(options.policy)
+        policy, self.policy_note = initial_policy(options.policy)  # then the loop's: read ``loop.policy``
         self.roles = Roles()
         dt = 1.0 / self.config.loop.rate_hz
         self.safety = SafetySupervisor(self.model, self.config.safety, dt)
@@ -179,7 +188,7 @@ class ConsoleApp:
         if options.camera is not None:
             self.camera, self.camera_size = open_external_camera(options)
         self.loop = ControlLoop(self.robot, self.model, self.safety, self.teleop, self.roles, self.recorder,
-                                pipeline=self.pipeline, policy=self.policy, camera=self.camera,
+                                pipeline=self.pipeline, policy=policy, camera=self.camera,
                                 image_size=(self.camera_size[1], self.camera_size[0]), config=self.config.loop)
         self._prompts = PromptSet((self.camera_size[1], self.camera_size[0]))
         self._prompts_lock = threading.Lock()

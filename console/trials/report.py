@@ -240,6 +240,7 @@ def _trial_rows(trials: list[Trial]) -> list[dict]:
             "method": t.method,
             "variant": t.variant,
             "checkpoint": t.checkpoint,
+            "checkpoint_sha256": t.checkpoint_sha256,
             "background": t.background,
             "trial_index": t.trial_index,
             "status": "open" if o is None else "finished",
@@ -260,6 +261,21 @@ def _trial_rows(trials: list[Trial]) -> list[dict]:
         row["episode_path"] = t.episode_path
         rows.append(row)
     return rows
+
+
+def checkpoints_used(trials: list[Trial]) -> list[dict]:
+    """Which checkpoint each method ran: one row per (method, variant, checkpoint name, sha256), with
+    the number of finished trials and their dress successes, in the order first logged."""
+    rows: dict[tuple[str, str, str, str], dict] = {}
+    for t in trials:
+        if t.method == "teleop":
+            continue
+        key = (t.method, t.variant, t.checkpoint, t.checkpoint_sha256)
+        row = rows.setdefault(key, {"method": t.method, "variant": t.variant, "checkpoint": t.checkpoint,
+                                    "checkpoint_sha256": t.checkpoint_sha256, "trials": 0, "dress_successes": 0})
+        row["trials"] += 1
+        row["dress_successes"] += int(t.outcome.dress_success)
+    return list(rows.values())
 
 
 def _boxplot(path: Path, rows: list[dict], methods: list[str]) -> Path:
@@ -401,6 +417,7 @@ def _build(store: TrialStore, out_dir: Path, compare, data_root: Path, progress)
     tactile = tactile_by_foot_size(main, feet)
     ablation = ablation_table(trials)
     per_part = per_participant(main, participants)
+    checkpoints = checkpoints_used(trials)
 
     if compare is None:
         compare = ("ours", "ACT") if {"ours", "ACT"} <= set(methods) else tuple(methods[:2])
@@ -443,6 +460,7 @@ def _build(store: TrialStore, out_dir: Path, compare, data_root: Path, progress)
             comparison_note,
             data_root,
             progress,
+            checkpoints,
         )
     except OSError as err:
         shutil.rmtree(work, ignore_errors=True)
@@ -488,6 +506,7 @@ def _write_all(
     comparison_note,
     data_root,
     progress,
+    checkpoints,
 ):
     files: list[Path] = []
     files.append(_write_csv(work / "success_by_method_background.csv", by_mb))
@@ -495,6 +514,7 @@ def _write_all(
     files.append(_write_csv(work / "tactile_by_foot_size.csv", tactile))
     files.append(_write_csv(work / "ablation.csv", ablation))
     files.append(_write_csv(work / "per_participant.csv", per_part))
+    files.append(_write_csv(work / "checkpoints.csv", checkpoints))
     files.append(_write_csv(work / "participants.csv", [asdict(p) for p in participants]))
     files.append(_write_csv(work / "trials.csv", _trial_rows(everything)))
     progress("report: tables written")
@@ -527,6 +547,7 @@ def _write_all(
         "tactile_by_foot_size": tactile,
         "ablation": ablation,
         "per_participant": per_part,
+        "checkpoints": checkpoints,
         "comparison": None if comparison is None else asdict(comparison),
         "comparison_note": comparison_note,
         "figures": figures,
@@ -548,6 +569,7 @@ def _write_all(
         open_trials,
         figures,
         used,
+        checkpoints,
     )
     (work / "report.md").write_text(md)
     files.append(work / "report.md")
@@ -567,6 +589,7 @@ def _markdown(
     open_trials,
     figures,
     used,
+    checkpoints,
 ) -> str:
     out = ["# Study report", ""]
     out.append(
@@ -659,6 +682,26 @@ def _markdown(
             f"- Cohen's d_z = {_fmt(e.dz, 3)}, {100 * e.confidence:.0f}% CI [{_fmt(e.ci_low, 3)}, "
             f"{_fmt(e.ci_high, 3)}] (noncentral t)",
         ]
+    out += ["", "## Checkpoints", ""]
+    if checkpoints:
+        out.append(
+            _md_table(
+                ["Method", "Checkpoint", "sha256", "Trials", "Dress-success"],
+                [
+                    [
+                        f"{r['method']}:{r['variant']}" if r["variant"] else r["method"],
+                        r["checkpoint"] or "-",
+                        f"`{r['checkpoint_sha256']}`" if r["checkpoint_sha256"] else "-",
+                        r["trials"],
+                        f"{r['dress_successes']}/{r['trials']}",
+                    ]
+                    for r in checkpoints
+                ],
+            )
+        )
+    else:
+        out.append("No policy trials logged.")
+
     out += ["", "## Figures", ""]
     if "successes_boxplot" in figures:
         out.append("![successes per participant](successes_boxplot.png)")

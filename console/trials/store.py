@@ -106,6 +106,10 @@ MIGRATIONS: tuple[str, ...] = (
         summary       TEXT NOT NULL DEFAULT '{{}}'
     );
     """,
+    # 2: the content hash of the checkpoint a trial ran (sha256 hex; '' for older rows and teleop)
+    """
+    ALTER TABLE trials ADD COLUMN checkpoint_sha256 TEXT NOT NULL DEFAULT '';
+    """,
 )
 
 
@@ -152,13 +156,14 @@ class Trial:
     session_id: int
     method: str  # METHODS
     variant: str  # for method "ablation": which component was removed (e.g. "no_dam"); else ""
-    checkpoint: str
+    checkpoint: str  # the checkpoint file's name; "" for teleop
     background: str  # BACKGROUNDS
     trial_index: int
     started_unix: float
     ended_unix: float | None  # None while open
     outcome: TrialOutcome | None  # None while open
     episode_path: str  # relative to the data root when recorded by the console; "" if none
+    checkpoint_sha256: str = ""  # sha256 (hex) of the checkpoint file's bytes; "" when not known
 
     @property
     def is_open(self) -> bool:
@@ -293,9 +298,22 @@ class TrialStore:
             version = db.execute("PRAGMA user_version").fetchone()[0]
         except sqlite3.DatabaseError as err:
             raise UserError(f"{self.path} is not a usable study database: {err}") from None
-        if version != len(MIGRATIONS):
+        if version > len(MIGRATIONS):
             db.close()
             raise UserError(f"{self.path} has schema {version}, this console reads {len(MIGRATIONS)}")
+        if version < len(MIGRATIONS):  # an older archive: read a migrated copy, leave the file as it is
+            copy = sqlite3.connect(":memory:", isolation_level=None, check_same_thread=False)
+            try:
+                db.backup(copy)
+                for script in MIGRATIONS[version:]:
+                    for statement in _statements(script):
+                        copy.execute(statement)
+            except sqlite3.DatabaseError as err:
+                copy.close()
+                raise UserError(f"cannot read {self.path} (schema {version}): {err}") from None
+            finally:
+                db.close()
+            return copy
         return db
 
     def _close_quietly(self) -> None:
@@ -486,13 +504,16 @@ class TrialStore:
             raise UserError(f"no study session {session_id}; start a session first")
 
     def _trial_start(self, participant_id, session_id, method, background, trial_index, variant, checkpoint,
-                     episode_path, started: float) -> tuple:
+                     checkpoint_sha256, episode_path, started: float) -> tuple:
         """The checked values of ``_TRIAL_START`` (shared by ``begin_trial`` and ``log_trial``)."""
         self._check_trial_refs(participant_id, session_id, method, background, trial_index)
         for name, value in (("variant", variant), ("checkpoint", checkpoint), ("episode path", episode_path)):
             _check_text(name, value, 1000)
-        return (participant_id, session_id, method, variant, checkpoint, background, trial_index, started,
-                str(episode_path))
+        if not isinstance(checkpoint_sha256, str) or not re.fullmatch(r"(?:[0-9a-f]{64})?", checkpoint_sha256):
+            raise UserError(f"checkpoint hash must be 64 lowercase hex digits (sha256) or empty, got "
+                            f"{checkpoint_sha256!r:.80}")
+        return (participant_id, session_id, method, variant, checkpoint, checkpoint_sha256, background, trial_index,
+                started, str(episode_path))
 
     @_locked
     def begin_trial(
@@ -505,13 +526,14 @@ class TrialStore:
         *,
         variant: str = "",
         checkpoint: str = "",
+        checkpoint_sha256: str = "",
         episode_path: str = "",
         started_unix: float | None = None,
     ) -> Trial:
         """Log a trial as open (running); ``finish_trial`` adds its outcome."""
         started = time.time() if started_unix is None else _check_float("start time", started_unix)
         start = self._trial_start(participant_id, session_id, method, background, trial_index, variant,
-                                  checkpoint, episode_path, started)
+                                  checkpoint, checkpoint_sha256, episode_path, started)
         try:
             cur = self._write(
                 f"INSERT INTO trials ({', '.join(_TRIAL_START)}) VALUES ({', '.join('?' * len(_TRIAL_START))})",
@@ -520,6 +542,16 @@ class TrialStore:
         except sqlite3.IntegrityError as err:
             raise UserError(f"trial not logged: {err}") from None
         return self.trial(cur.lastrowid)
+
+    @_locked
+    def withdraw_trial(self, trial_id: int) -> bool:
+        """Delete an open trial that never ran (its start was refused right after ``begin_trial``).
+
+        Only an open row without an episode goes; a finished or recorded trial is never deleted.
+        True if a row was deleted."""
+        return self._write(
+            "DELETE FROM trials WHERE trial_id = ? AND ended_unix IS NULL AND episode_path = ''", (trial_id,)
+        ).rowcount > 0
 
     @_locked
     def finish_trial(
@@ -573,6 +605,7 @@ class TrialStore:
         *,
         variant: str = "",
         checkpoint: str = "",
+        checkpoint_sha256: str = "",
         episode_path: str = "",
         started_unix: float | None = None,
         ended_unix: float | None = None,
@@ -583,7 +616,7 @@ class TrialStore:
         started = now if started_unix is None else _check_float("start time", started_unix)
         ended = max(now, started) if ended_unix is None else _check_float("end time", ended_unix)
         start = self._trial_start(participant_id, session_id, method, background, trial_index, variant,
-                                  checkpoint, episode_path, started)
+                                  checkpoint, checkpoint_sha256, episode_path, started)
         if ended < started:
             raise UserError("a trial cannot end before it started")
         columns = (*_TRIAL_START, "ended_unix", *_OUTCOME_COLUMNS)
@@ -676,12 +709,12 @@ _TRIAL_COLUMNS = (
     "trial_id, participant_id, session_id, method, variant, checkpoint, background, trial_index, started_unix,"
     " ended_unix, insert_success, dress_success, failure_mode, failure_note, aborted, abort_reason,"
     " max_tactile_toe_insertion_n, max_tactile_toe_to_heel_n, max_tactile_heel_to_ankle_n, safety_trips,"
-    " episode_path"
+    " episode_path, checkpoint_sha256"
 )
 
 
-_TRIAL_START = ("participant_id", "session_id", "method", "variant", "checkpoint", "background", "trial_index",
-                "started_unix", "episode_path")
+_TRIAL_START = ("participant_id", "session_id", "method", "variant", "checkpoint", "checkpoint_sha256",
+                "background", "trial_index", "started_unix", "episode_path")
 """Columns a trial has from the moment it begins (``_trial_start`` gives their values)."""
 _OUTCOME_COLUMNS = ("insert_success", "dress_success", "failure_mode", "failure_note", "aborted", "abort_reason",
                     "max_tactile_toe_insertion_n", "max_tactile_toe_to_heel_n", "max_tactile_heel_to_ankle_n",
@@ -739,6 +772,7 @@ def _trial(row: tuple) -> Trial:
         m3,
         trips,
         episode,
+        ckpt_sha256,
     ) = row
     outcome = None
     if ended is not None:
@@ -752,4 +786,4 @@ def _trial(row: tuple) -> Trial:
             max_tactile_n=(m1, m2, m3),
             safety_trips=tuple(json.loads(trips)),
         )
-    return Trial(tid, pid, sid, method, variant, ckpt, bg, idx, started, ended, outcome, episode)
+    return Trial(tid, pid, sid, method, variant, ckpt, bg, idx, started, ended, outcome, episode, ckpt_sha256)

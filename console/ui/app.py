@@ -31,6 +31,7 @@ from console.ui.record import RecordPanel
 from console.ui.robot_view import RobotView
 from console.ui.run import RunPanel
 from console.ui.scene import ScenePanel, SceneView3D
+from console.ui.services import ConsoleServices
 from console.ui.status import StatusStrip
 from console.ui.system import SystemPanel
 from console.ui.teleop import TeleopPanel
@@ -125,7 +126,7 @@ class ClientConsole:
 
 
 class ConsoleUI:
-    def __init__(self, server: viser.ViserServer, services, image_size: tuple[int, int]):
+    def __init__(self, server: viser.ViserServer, services: ConsoleServices, image_size: tuple[int, int]):
         self.server = server
         self.services = services
         self.image_size = image_size  # (H, W) of the camera

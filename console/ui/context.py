@@ -12,6 +12,7 @@ from console.control import intents as I
 from console.control.loop import ControlLoop
 from console.control.roles import Roles
 from console.control.snapshot import Snapshot
+from console.ui.services import ConsoleServices
 
 
 @dataclass
@@ -19,7 +20,7 @@ class UiContext:
     server: viser.ViserServer
     loop: ControlLoop
     roles: Roles
-    services: object  # console.app.ConsoleServices (typed loosely to keep ui -> app imports out)
+    services: ConsoleServices  # what panels may use of the app (console/ui/services.py)
     log: deque = field(default_factory=lambda: deque(maxlen=200))
     _lock: threading.Lock = field(default_factory=threading.Lock)
 

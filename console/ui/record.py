@@ -110,7 +110,7 @@ class RecordPanel:
     def __init__(self, ctx: UiContext, client: viser.ClientHandle):
         self.ctx, self.client = ctx, client
         services = ctx.services
-        self.study = getattr(services, "study", None)
+        self.study = services.study
         self.model = services.model
         self.demos = DemoList(Path(services.data_root) / "demos")
         g = client.gui
@@ -203,12 +203,7 @@ class RecordPanel:
         return True
 
     def _delete_file(self, path: Path) -> Path:
-        if self.study is not None:
-            moved = self.study.delete_demo(path)
-        else:
-            from console.data.episodes import soft_delete
-
-            moved = soft_delete(path)
+        moved = self.study.delete_demo(path)
         if self._replay is not None and self._replay.path == path:
             self.close_replay()
         self._dirty = True

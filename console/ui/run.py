@@ -1,8 +1,11 @@
 """Run panel: choose a checkpoint, start autonomous dressing, watch it, abort it.
 
-Start posts one intent; the loop checks the preconditions (prompts for both objects, no safety
-fault, a policy loaded) and ramps to dressing_home first when needed. Abort is the same immediate
-stop as STOP: the robot holds at once, then the operator chooses to retreat home or stay.
+Start goes through the one start path of console/ui/trial_start.py (the Trials panel uses it too):
+the role and every precondition (prompts for both objects, no safety fault, a policy loaded, the
+study state) are checked before anything is written; when the schedule's next trial is a policy
+trial, the run is that trial, logged with the checkpoint the loop runs. The loop checks again and
+ramps to dressing_home first when needed. Abort is the same immediate stop as STOP: the robot holds
+at once, then the operator chooses to retreat home or stay.
 """
 
 from __future__ import annotations
@@ -20,8 +23,17 @@ from console.control.snapshot import Snapshot
 from console.errors import UserError
 from console.ui.context import UiContext
 from console.ui.overlay import KEYPOINT_NEXT, KEYPOINT_NOW
+from console.ui.trial_start import policy_identity, start_run, use_policy
 
 WINDOW = 300  # ticks of thumb force on the live plot (one run)
+
+
+def policy_label(policy) -> str:
+    """``name (sha256 prefix)`` of the loop's policy, for the Run panel; "none" without one."""
+    if policy is None:
+        return "none"
+    who = policy_identity(policy)
+    return f"{who.name} ({who.sha256[:12]})" if who.sha256 else who.name
 
 
 def checkpoint_choices(data_root: Path) -> list[str]:
@@ -41,9 +53,9 @@ class RunPanel:
         services = ctx.services
         g = client.gui
         choices = checkpoint_choices(services.data_root)
-        current = getattr(services.policy, "name", None)
         self.checkpoint = g.add_dropdown("Checkpoint", choices, initial_value=choices[0])
-        self.loaded = g.add_markdown(f"loaded: **{current or 'none'}**")
+        self._loaded_policy = ctx.loop.policy
+        self.loaded = g.add_markdown(f"loaded: **{policy_label(self._loaded_policy)}**")
         self.load = g.add_button("Load checkpoint", icon="download")
         self.start = g.add_button("Start autonomous dressing", color="green", icon="player-play",
                                   hint="needs sock + foot prompts; ramps to dressing_home first")
@@ -87,31 +99,29 @@ class RunPanel:
             return
         try:
             runner = self.ctx.services.load_policy(self.checkpoint.value)
+            use_policy(self.ctx, event.client_id, runner)
         except UserError as err:
             self.ctx.notify(event.client, "Checkpoint not loaded", str(err), "red")
             return
         finally:
             self._loading.release()
-        if self.ctx.post(event.client, I.UsePolicy(event.client_id, runner)):
-            self.loaded.content = f"loaded: **{runner.name}**"
+        self.ctx.notify(event.client, "Checkpoint loaded", policy_label(runner))
 
     def _start(self, event: viser.GuiEvent) -> None:
-        trial = None
-        study = getattr(self.ctx.services, "study", None)
         try:
-            context = study.trial_context() if study is not None else None
-            if context is not None and context["method"] != "teleop":
-                trial = study.begin_trial(getattr(self.ctx.services.loop.policy, "name", ""))
+            start_run(self.ctx, event.client, event.client_id, scheduled=False)
         except UserError as err:
-            self.ctx.notify(event.client, "Trial not started", str(err), "red")
-            return
-        self.ctx.post(event.client, I.StartAutonomous(event.client_id, ticks=300, trial=trial))
+            self.ctx.notify(event.client, "Not started", str(err), "red")
 
     def set_role(self, controlling: bool) -> None:
         for w in self._actuation:
             w.disabled = not controlling
 
     def update(self, snap: Snapshot) -> None:
+        policy = self.ctx.loop.policy  # what the loop runs now, whoever loaded it
+        if policy is not self._loaded_policy:
+            self._loaded_policy = policy
+            self.loaded.content = f"loaded: **{policy_label(policy)}**"
         a = snap.autonomy
         if snap.tick != self._last_tick:
             self._last_tick = snap.tick

@@ -69,7 +69,7 @@ class StatusStrip:
             f"safety: {safety}",
             f"control: {who}" + ("" if controlling else " (observing)"),
         ]
-        trial = getattr(self.ctx.services, "trial_banner", lambda: None)()
+        trial = self.ctx.services.trial_banner()
         if trial:
             lines.append(trial)
         if snap.message:

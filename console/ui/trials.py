@@ -7,10 +7,12 @@ Writing (participants, sessions, schedule, starting a trial, marks, confirming) 
 the widgets are disabled for observers and every callback checks the client id. Store errors
 (duplicate id, foot length out of range, ...) are notifications to the client that caused them.
 
-A trial of method ``teleop`` is recorded with StartRecording (meta ``kind="trial"``) and ended with
-"Finish teleop trial"; any other method runs the loaded policy with StartAutonomous(trial=...), whose
-recording the loop ends with the run. Either way the outcome form opens pre-filled when the recording
-comes back, and the schedule advances once the operator confirms it.
+"Start trial" goes through the one start path of console/ui/trial_start.py (the Run panel uses it too):
+role and preconditions are checked before the trial is written. A trial of method ``teleop`` is
+recorded with StartRecording (meta ``kind="trial"``) and ended with "Finish teleop trial"; any other
+method runs the policy the loop has loaded (logged by name and content hash) with
+StartAutonomous(trial=...), whose recording the loop ends with the run. Either way the outcome form
+opens pre-filled when the recording comes back, and the schedule advances once the operator confirms it.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from console.trials.store import (
     TrialOutcome,
 )
 from console.ui.context import UiContext
+from console.ui.trial_start import start_run
 
 NONE = "—"
 NO_TONE = "not recorded"
@@ -43,7 +46,6 @@ MARK_PHASES = {"toe in": Phase.TOE_INSERTION, "toe→heel": Phase.TOE_TO_HEEL, "
                "done": Phase.DONE}
 MARK_KEY = "M"  # next phase; digits 1-2 select prompt objects, WASDQE/arrows move the viewer
 MARK_DEBOUNCE_S = 0.5  # a held key auto-repeats: one mark per half second
-AUTONOMOUS_TICKS = 300  # the paper's run length at 20 Hz
 
 
 def parse_force(label: str, text: str) -> float | None:
@@ -70,7 +72,6 @@ def parse_list(name: str, text: str) -> tuple[str, ...]:
 class TrialsPanel:
     def __init__(self, ctx: UiContext, client: viser.ClientHandle):
         self.ctx, self.client = ctx, client
-        self.services = ctx.services
         self.study = ctx.services.study
         g = client.gui
         self.header = g.add_markdown("")
@@ -138,7 +139,7 @@ class TrialsPanel:
         self.p_add.on_click(lambda e: self._guard(e, self.add_participant))
         self.s_add.on_click(lambda e: self._guard(e, self.start_session))
         self.d_apply.on_click(lambda e: self._guard(e, self.apply_design))
-        self.run.on_click(lambda e: self._guard(e, lambda: self.start_trial(e.client_id)))
+        self.run.on_click(lambda e: self._guard(e, lambda: start_run(ctx, e.client, e.client_id, scheduled=True)))
         self.finish.on_click(lambda e: self._guard(e, lambda: self.finish_teleop(e.client_id)))
         self.abandon.on_click(lambda e: self._guard(e, self.abandon_trial))
         self.o_confirm.on_click(lambda e: self._guard(e, self.confirm))
@@ -189,38 +190,12 @@ class TrialsPanel:
         self.study.set_design(parse_list("method", self.d_methods.value),
                               parse_list("background", self.d_backgrounds.value), int(self.d_per.value))
 
-    def start_trial(self, client_id: int | None) -> None:
-        study, snap = self.study, self.ctx.latest()
-        nxt = study.trial_context()
-        if nxt is None:
-            raise UserError(self._why_no_trial())
-        if snap is not None and snap.recording.active:
-            raise UserError("a recording is running: stop it before starting a trial")
-        if nxt["method"] == "teleop":
-            trial = study.begin_trial("")
-            intent = I.StartRecording(client_id, {"kind": "trial", **trial}, auto_stop_ticks=0)
-        else:
-            policy = getattr(self.services, "policy", None)
-            if policy is None:
-                raise UserError("no policy checkpoint is loaded: load one before an autonomous trial")
-            missing = list(self.services.current_prompts().missing())
-            if missing:
-                raise UserError(f"click the {' and the '.join(missing)} on the camera image first")
-            trial = study.begin_trial(getattr(policy, "name", ""))
-            intent = I.StartAutonomous(client_id, ticks=AUTONOMOUS_TICKS, trial=trial)
-        self.ctx.post(self.client, I.MarkPhase(client_id, int(Phase.APPROACH)))  # marks start afresh
-        if not self.ctx.post(self.client, intent):
-            study.abandon_trial()
-            return
-        self.ctx.server.flush()
-
     def _why_no_trial(self) -> str:
-        s = self.study
-        if s.participant is None:
-            return "choose or add a participant first"
-        if s.session is None:
-            return "start or choose a study session first"
-        return f"participant {s.participant.participant_id} has finished the schedule"
+        try:
+            self.study.check_begin()
+        except UserError as err:
+            return str(err)
+        return "a trial is due"
 
     def finish_teleop(self, client_id: int | None) -> None:
         if self.study.running is None:

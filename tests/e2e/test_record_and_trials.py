@@ -45,7 +45,7 @@ class Wiring:
     UI render thread and hands the loop's finished recordings to the study state."""
 
     def __init__(self, app):
-        from console.ui.study import StudyContext
+        from console.trials.study import StudyContext
 
         self.app = app
         self.native = hasattr(app, "study")

@@ -183,3 +183,29 @@ def test_cli_and_bad_inputs(tmp_path, capsys, study):
     assert not any((tmp_path / n).exists() for n in ("o1", "o2", "o3", "o4"))
     with readonly_folder(tmp_path) as ro, pytest.raises(UserError, match="cannot write the report into"):
         build_report(data, ro / "out", progress=lambda _: None)
+
+
+def test_the_report_names_each_trials_checkpoint_and_its_hash(tmp_path):
+    """Two checkpoints with the same method: trials.csv, checkpoints.csv, report.md and report.json
+    each name the checkpoint (file name and sha256) that every trial ran."""
+    from console.trials.store import Participant, TrialOutcome
+
+    data = tmp_path / "sessions"
+    ok = TrialOutcome(insert_success=True, dress_success=True)
+    with TrialStore(data / "console.sqlite") as store:
+        store.add_participant(Participant("P01", 24.5, consent=True))
+        sid = store.add_session("2026-12-13", "op1").session_id
+        store.log_trial("P01", sid, "ours", "known", 1, ok, checkpoint="a.pt", checkpoint_sha256="a" * 64)
+        for k in (2, 3):
+            store.log_trial("P01", sid, "ours", "known", k, ok, checkpoint="b.pt", checkpoint_sha256="b" * 64)
+        store.log_trial("P01", sid, "teleop", "known", 1, ok)
+    files = build_report(data, tmp_path / "out", progress=lambda _: None)
+    trials = read_csv(files.out_dir / "trials.csv")
+    assert [(r["checkpoint"], r["checkpoint_sha256"]) for r in trials] == [
+        ("a.pt", "a" * 64), ("b.pt", "b" * 64), ("b.pt", "b" * 64), ("", "")]
+    used = read_csv(files.out_dir / "checkpoints.csv")
+    assert [(r["checkpoint"], r["checkpoint_sha256"], r["trials"]) for r in used] == [
+        ("a.pt", "a" * 64, "1"), ("b.pt", "b" * 64, "2")]
+    md = files.markdown.read_text()
+    assert f"| ours | b.pt | `{'b' * 64}` | 2 | 2/2 |" in md
+    assert [r["checkpoint"] for r in json.loads(files.json.read_text())["checkpoints"]] == ["a.pt", "b.pt"]

@@ -194,3 +194,46 @@ def test_store_is_usable_from_several_threads(store):
         t.join(timeout=30)
     assert errors == []
     assert sorted(t.trial_index for t in store.trials()) == list(range(40)) and store.open_trials() == []
+
+
+def test_schema_1_databases_gain_the_checkpoint_hash_and_old_archives_still_report(tmp_path):
+    """A study log written before trials carried the checkpoint's hash: opened for writing it is
+    migrated in place (old rows get ''); opened read-only (reports) it is read through a migrated
+    copy and the file is left as it was."""
+    old = tmp_path / "old.sqlite"
+    db = sqlite3.connect(old)
+    db.executescript(MIGRATIONS[0] + "PRAGMA user_version = 1;")
+    db.execute("INSERT INTO participants VALUES ('P01', 24.5, NULL, '', '', 1, '', 0)")
+    db.execute("INSERT INTO study_sessions VALUES (1, '2026-12-13', 'op1', '', '', 0)")
+    db.execute("INSERT INTO trials (participant_id, session_id, method, checkpoint, background, trial_index,"
+               " started_unix) VALUES ('P01', 1, 'ours', 'a.pt', 'known', 1, 100.0)")
+    db.commit()
+    db.close()
+    archive = tmp_path / "archive.sqlite"
+    archive.write_bytes(old.read_bytes())
+
+    with TrialStore(archive, read_only=True) as ro:
+        (t,) = ro.open_trials()
+        assert (t.checkpoint, t.checkpoint_sha256) == ("a.pt", "")
+    probe = sqlite3.connect(archive)
+    assert probe.execute("PRAGMA user_version").fetchone()[0] == 1, "a read-only open never migrates the file"
+    probe.close()
+
+    with TrialStore(old) as s:
+        assert s.schema_version == len(MIGRATIONS)
+        (t,) = s.open_trials()
+        assert (t.checkpoint, t.checkpoint_sha256) == ("a.pt", "")
+        new = s.begin_trial("P01", 1, "ours", "known", 2, checkpoint="b.pt", checkpoint_sha256="b" * 64)
+        assert s.trial(new.trial_id).checkpoint_sha256 == "b" * 64
+        with pytest.raises(UserError, match="64 lowercase hex"):
+            s.begin_trial("P01", 1, "ours", "known", 3, checkpoint="c.pt", checkpoint_sha256="not-a-hash")
+
+
+def test_withdraw_deletes_only_an_open_trial_that_never_recorded(store):
+    sess = store.add_session("2026-12-13", "op1")
+    refused = store.begin_trial("P01", sess.session_id, "ours", "known", 1)
+    recorded = store.begin_trial("P01", sess.session_id, "ours", "known", 1, episode_path="trials/P01/t.h5")
+    done = store.log_trial("P01", sess.session_id, "ours", "known", 1, OK)
+    assert store.withdraw_trial(refused.trial_id) is True
+    assert store.withdraw_trial(recorded.trial_id) is False and store.withdraw_trial(done.trial_id) is False
+    assert [t.trial_id for t in store.trials(include_open=True)] == [recorded.trial_id, done.trial_id]

@@ -1,15 +1,19 @@
 """The study state every browser shares: participant, study session, schedule, the trial in progress.
 
-One ``StudyContext`` per console (``services.study``). The Trials panels of all clients read it and the
+One ``StudyContext`` per console (the app's ``study``). The Trials panels of all clients read it and the
 controller's panel changes it; the UI render thread hands it every finished recording
 (``recording_finished``), which turns a demo into a row of the demo index and a trial into an outcome
 form pre-filled from what the console knows: the sim judge's verdict stored in the episode meta, or, on
 the real robot, the operator's live phase marks. The operator confirms or corrects it
 (``confirm_outcome``), and only then is the trial finished in the store and the schedule advanced.
 
+Starting a trial is two steps so that a refused start writes nothing: ``check_begin`` says whether
+(and which) trial may begin without touching the store, ``begin_trial`` opens it. A trial logs the
+checkpoint it runs (``PolicyIdentity``: file name and content hash).
+
 Thread-safe: viser runs callbacks on a thread pool and the render thread calls ``recording_finished``,
 so every method holds one lock. ``version`` grows on every change, so panels redraw only when needed.
-No viser here: the state is tested without a browser.
+Trials layer: no viser, nothing from ``ui/`` or ``control/``; tested without a browser.
 """
 
 from __future__ import annotations
@@ -17,11 +21,12 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
-from console.control.recorder import RecordingResult
 from console.data.episodes import open_episode
+from console.data.frame import EpisodeMeta
 from console.errors import UserError
 from console.robot.state import Phase
 from console.trials.schedule import ScheduledTrial, TrialSchedule, make_schedule
@@ -38,7 +43,25 @@ from console.trials.store import (
 
 TRIAL_PHASES: tuple[Phase, ...] = (Phase.TOE_INSERTION, Phase.TOE_TO_HEEL, Phase.HEEL_TO_ANKLE)
 """The phases whose maximum thumb force a trial records, in TACTILE_PHASES order."""
-_FORCE_TRIPS = ("tactile_limit", "torque_limit")
+
+
+class FinishedRecording(Protocol):
+    """What the recorder hands back for one recording (``console.control.recorder.RecordingResult``)."""
+
+    path: Path | None  # the committed file, None when discarded or failed
+    frames: int
+    error: str | None
+    meta: EpisodeMeta | None
+
+
+@dataclass(frozen=True)
+class PolicyIdentity:
+    """The checkpoint a trial runs: its file name and the sha256 (hex) of the file's bytes.
+
+    ``sha256`` is "" for a policy that was not loaded from a file the console hashed."""
+
+    name: str
+    sha256: str = ""
 
 
 @dataclass(frozen=True)
@@ -87,12 +110,13 @@ def prefill(meta_outcome: dict, maxima: tuple[float | None, ...]) -> TrialOutcom
 
     The store's rules hold by construction: aborted runs are not dressing successes and carry a
     reason; a failure always has a mode from FAILURE_MODES (unknown names become ``other`` + note)."""
-    ended = str(meta_outcome.get("ended") or "")
-    aborted = ended.startswith(("aborted", "fault"))
-    reason = ended.split(":", 1)[1].strip() if aborted and ":" in ended else ended
+    ended = meta_outcome.get("ended") or {}  # console.control.outcome.RunEnd.to_json()
+    trip = ended.get("trip")  # Trip.to_json(): rule, detail, force
+    aborted = ended.get("reason", "completed") != "completed"
+    trips = (f"{trip['rule']}: {trip['detail']}",) if trip else ()
+    reason = trips[0] if trips else (ended.get("detail") or ended.get("reason", ""))
     insert = bool(meta_outcome.get("insert_success", False))
     dress = bool(meta_outcome.get("dress_success", False)) and not aborted
-    trips = (ended.split(":", 1)[1].strip(),) if ended.startswith("fault") and ":" in ended else ()
     failure = meta_outcome.get("failure")
     note = ""
     if dress:
@@ -101,7 +125,7 @@ def prefill(meta_outcome: dict, maxima: tuple[float | None, ...]) -> TrialOutcom
         mode = failure
     elif failure:
         mode, note = "other", str(failure)
-    elif any(t.startswith(_FORCE_TRIPS) for t in trips):
+    elif trip and trip.get("force"):
         mode = "excessive_force"
     else:
         mode = "other"
@@ -203,14 +227,12 @@ class StudyContext:
             return {"participant": self.participant.participant_id, "session_id": self.session.session_id,
                     "method": slot.method, "variant": slot.variant, "background": slot.background,
                     "trial_index": slot.trial_index, "foot_length_cm": self.participant.foot_length_cm,
-                    "checkpoint": ""}
+                    "checkpoint": "", "checkpoint_sha256": ""}
 
-    def begin_trial(self, checkpoint: str = "") -> dict:
-        """Open the next scheduled trial in the store; returns the dict for StartAutonomous.trial.
-
-        The schedule advances only when the outcome is confirmed, so an abandoned trial is run again."""
+    def check_begin(self) -> ScheduledTrial:
+        """The slot ``begin_trial`` would open now; a UserError says why none may begin. Writes nothing."""
         with self.lock:
-            store = self._need_store()
+            self._need_store()
             if self.participant is None:
                 raise UserError("choose or add a participant first")
             if self.session is None:
@@ -219,19 +241,43 @@ class StudyContext:
                 raise UserError(f"trial {self.running.trial_id} is still running")
             if self.pending is not None:
                 raise UserError(f"confirm the outcome of trial {self.pending.trial_id} first")
-            context = self.trial_context()
-            if context is None:
+            slot = self.schedule.current if self.schedule is not None else None
+            if slot is None:
                 raise UserError(f"participant {self.participant.participant_id} has finished the schedule")
-            slot = self.schedule.current
-            context["checkpoint"] = "" if slot.method == "teleop" else str(checkpoint or "")
+            return slot
+
+    def begin_trial(self, policy: PolicyIdentity | None = None) -> dict:
+        """Open the next scheduled trial in the store; returns the dict for StartAutonomous.trial.
+
+        ``policy``: the checkpoint the loop runs (teleop trials log none). The schedule advances only
+        when the outcome is confirmed, so an abandoned trial is run again."""
+        policy = policy or PolicyIdentity("")
+        with self.lock:
+            store = self._need_store()
+            slot = self.check_begin()
+            context = self.trial_context()
+            teleop = slot.method == "teleop"
+            context["checkpoint"] = "" if teleop else policy.name
+            context["checkpoint_sha256"] = "" if teleop else policy.sha256
             trial = store.begin_trial(context["participant"], context["session_id"], slot.method,
                                       slot.background, slot.trial_index, variant=slot.variant,
-                                      checkpoint=context["checkpoint"])
+                                      checkpoint=context["checkpoint"],
+                                      checkpoint_sha256=context["checkpoint_sha256"])
             context["trial_id"] = trial.trial_id
             self.running = RunningTrial(trial.trial_id, slot, dict(context))
             self.marks = []
             self._changed()
             return dict(context)
+
+    def withdraw_trial(self, trial_id: int) -> None:
+        """Undo ``begin_trial`` for a start the loop refused at once: its open row is deleted, nothing stays."""
+        with self.lock:
+            if self.running is not None and self.running.trial_id == trial_id:
+                self.running = None
+                self.marks = []
+            if self.store is not None:
+                self.store.withdraw_trial(trial_id)
+            self._changed()
 
     def abandon_trial(self) -> int | None:
         """Forget a trial whose run never started; it stays open in the store (reports skip open trials)
@@ -258,7 +304,7 @@ class StudyContext:
         except ValueError:
             return str(path)
 
-    def recording_finished(self, result: RecordingResult) -> PendingOutcome | None:
+    def recording_finished(self, result: FinishedRecording) -> PendingOutcome | None:
         """Route one finished recording (UI render thread): index a demo, or pre-fill a trial's outcome.
 
         A recording that failed without metadata while a trial runs is that trial's: it becomes an
