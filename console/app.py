@@ -26,6 +26,7 @@ from console.control.safety import SafetySupervisor
 from console.errors import UserError
 from console.perception.pipeline import PerceptionPipeline
 from console.perception.prompts import PromptSet
+from console.perception.worker import PerceptionWorker
 from console.robot.ik import DualArmIK
 from console.robot.model import RobotModel
 from console.robot.teleop import TeleopMapper
@@ -188,7 +189,7 @@ class ConsoleApp:
         if options.camera is not None:
             self.camera, self.camera_size = open_external_camera(options)
         self.loop = ControlLoop(self.robot, self.model, self.safety, self.teleop, self.roles, self.recorder,
-                                pipeline=self.pipeline, policy=policy, camera=self.camera,
+                                perception=PerceptionWorker(self.pipeline), policy=policy, camera=self.camera,
                                 image_size=(self.camera_size[1], self.camera_size[0]), config=self.config.loop)
         self._prompts = PromptSet((self.camera_size[1], self.camera_size[0]))
         self._prompts_lock = threading.Lock()

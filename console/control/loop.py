@@ -1,12 +1,13 @@
 """The 20 Hz control loop: the only code that commands the robot.
 
-Each tick: read the robot -> apply queued intents -> perception -> decide a target for the mode
--> safety check -> command (or hold) -> record -> publish a Snapshot. UI threads only ``post``
-intents and read snapshots, so a slow browser can never stall control.
+``step()`` is one tick: read the robot -> serve stops, drain intents -> take the latest perception
+-> the mode's target -> safety check -> command (or hold) -> record -> publish a Snapshot. UI threads
+only ``post`` intents and read snapshots; perception runs in its own worker and never makes a tick
+wait, so a slow browser or a slow network can never stall control.
 
-Stop and e-stop are handled the moment they are posted: the waiting loop thread wakes, holds the
-robot and goes back to its schedule, so abort latency is far below one tick. If a tick is running,
-its command step sees the pending stop and holds instead of moving.
+Stop and e-stop are served the moment they are posted: the waiting loop thread wakes, holds the
+robot and goes back to its schedule; if a tick is running, its command step sees the pending stop
+and holds instead of moving. Modes live in ``modes/``, intent handlers in ``handlers.py``.
 """
 
 from __future__ import annotations
@@ -21,26 +22,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from console.control import intents as I
+from console.control.handlers import HANDLERS
+from console.control.modes import Autonomy, ControlMode, Hold, Homing, TickInput
+from console.control.outcome import EndReason, RunEnd, SafetyRule, Trip, Tripped
+from console.control.publish import build_snapshot
 from console.control.recorder import Recorder, RecordingResult
+from console.control.recording import RecordingSession
 from console.control.roles import Roles
 from console.control.safety import SafetySupervisor
-from console.control.snapshot import (
-    AutonomyStatus,
-    Mode,
-    PerceptionView,
-    RecordingStatus,
-    SafetyStatus,
-    Snapshot,
-    SnapshotBus,
-)
+from console.control.snapshot import Mode, Snapshot, SnapshotBus
 from console.control.timer import LoopTimer
-from console.data.frame import EpisodeFrame, EpisodeMeta
 from console.errors import UserError
-from console.perception.pipeline import PerceptionPipeline, PerceptionResult
 from console.perception.prompts import PromptSet
-from console.policy.runner import PolicyObservation
+from console.perception.worker import PerceivedFrame, PerceptionWorker
+from console.policy.runner import Policy
 from console.robot.model import RobotModel
-from console.robot.state import OBJECTS, THUMB_TIP_FRAMES, Phase, RobotState
+from console.robot.state import Phase, RobotState
 from console.robot.teleop import TeleopMapper
 
 
@@ -74,73 +71,15 @@ class TickRecord:
     t_posted: float | None = None  # for stop events: when the intent was posted
 
 
-@dataclass
-class _Autonomy:
-    ticks: int
-    trial: dict | None
-    tick: int = 0
-    last_frame_t: float = 0.0
-
-
-@dataclass
-class _State:
-    """Everything the loop mutates; only the control thread touches it."""
-
-    mode: Mode = Mode.HOLD
-    q_target: np.ndarray | None = None
-    jog: I.Jog | None = None
-    jog_expires: float = 0.0
-    hand_targets: np.ndarray | None = None  # (2, 3)
-    goal_pose: np.ndarray | None = None
-    then_autonomous: I.StartAutonomous | None = None
-    autonomy: _Autonomy | None = None
-    autonomy_ended: str | None = None
-    estop: bool = False
-    fault: str | None = None
-    last_trip: str | None = None
-    message: str | None = None
-    prompts: PromptSet | None = None
-    perception: PerceptionResult | None = None
-    last_rgb_id: int = 0
-    last_frame_t: float = 0.0
-    keypoints_now: np.ndarray | None = None
-    keypoints_next: np.ndarray | None = None
-    policy_ms: float = 0.0
-    last_saved: str | None = None
-    last_truth: object | None = None  # SceneTruth of the latest reading (sim), for trial outcomes
-    marked_phase: Phase = Phase.APPROACH  # operator marks (real robot)
-    skip_command: bool = False
-    rgb: np.ndarray | None = None  # the camera image perception used last
-    recording_trip: str | None = None  # a trip during the recording now being written
-    record_error: str | None = None
-
-
 class ControlLoop:
-    def __init__(
-        self,
-        robot,
-        model: RobotModel,
-        safety: SafetySupervisor,
-        teleop: TeleopMapper,
-        roles: Roles,
-        recorder: Recorder,
-        pipeline: PerceptionPipeline | None = None,
-        policy=None,
-        camera=None,
-        image_size: tuple[int, int] = (1, 1),
-        config: LoopConfig | None = None,
-        clock: Callable[[], float] = time.monotonic,
-    ):
-        self.robot = robot
-        self.model = model
-        self.safety = safety
-        self.teleop = teleop
-        self.roles = roles
-        self.recorder = recorder
-        self.pipeline = pipeline
-        self.policy = policy
+    def __init__(self, robot, model: RobotModel, safety: SafetySupervisor, teleop: TeleopMapper, roles: Roles,
+                 recorder: Recorder, perception: PerceptionWorker | None = None, policy: Policy | None = None,
+                 camera=None, image_size: tuple[int, int] = (1, 1), config: LoopConfig | None = None,
+                 clock: Callable[[], float] = time.monotonic):
+        self.robot, self.model, self.safety, self.teleop, self.roles = robot, model, safety, teleop, roles
+        self.perception = perception
+        self.policy = policy  # the policy the next autonomous run uses (UsePolicy swaps it)
         self.camera = camera  # a console.perception.camera.Camera used instead of the robot's own image
-        self.image_size = image_size  # (H, W) of the camera, for the frames recorded before its first image
         self.config = config or LoopConfig()
         self.clock = clock
         self.dt = 1.0 / self.config.rate_hz
@@ -148,6 +87,7 @@ class ControlLoop:
         self.bus = SnapshotBus()
         self.tick_log: deque[TickRecord] = deque(maxlen=self.config.tick_log_size)
         self.finished_recordings: queue.SimpleQueue[RecordingResult] = queue.SimpleQueue()
+        self.recording = RecordingSession(recorder, list(model.joint_names), model.arm_indices, image_size)
         self.home = model.pose("dressing_home")
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._stop_lock = threading.Lock()
@@ -156,8 +96,31 @@ class ControlLoop:
         self._wake = threading.Event()
         self._halt = threading.Event()
         self._thread: threading.Thread | None = None
-        self._tick = 0
-        self.s = _State()
+        self.tick = 0
+        # What the control thread keeps between ticks (only it writes these).
+        self.mode: ControlMode = Hold()
+        self.run: Autonomy | None = None  # the latest autonomous run, kept after it ended for the display
+        self.q_target: np.ndarray | None = None  # the last target sent; None = re-anchor on the next read
+        self.estop = False
+        self.fault: Trip | None = None  # latched until the controller acknowledges it
+        self.last_trip: Trip | None = None
+        self.message: str | None = None
+        self.prompts: PromptSet | None = None
+        self.camera_rgb: np.ndarray | None = None  # the latest camera frame (robot's or external camera's)
+        self.seen: PerceivedFrame | None = None  # the latest perception result the loop took
+        self.seen_ok_t = -float("inf")  # capture time of the latest frame perceived without error
+        self.last_truth = None  # SceneTruth of the latest reading (sim), for trial outcomes
+        self.marked_phase = Phase.APPROACH  # operator marks (real robot)
+        self.skip_command = False
+
+    @property
+    def recorder(self) -> Recorder:
+        return self.recording.recorder
+
+    @property
+    def running(self) -> Autonomy | None:
+        """The autonomous run in progress, if any."""
+        return self.run if self.run is not None and self.run.active else None
 
     # ---- called from any thread ----------------------------------------------------------
 
@@ -169,28 +132,31 @@ class ControlLoop:
             with self._stop_lock:
                 self._pending_stops.append((self.clock(), intent))
             self._wake.set()
-            return Posted(True)
-        self._queue.put((self.clock(), intent))
+        else:
+            self._queue.put((self.clock(), intent))
         return Posted(True)
 
     def start(self) -> None:
         if self._thread is not None:
             return
+        if self.perception is not None:
+            self.perception.start()
         self._halt.clear()
         self._thread = threading.Thread(target=self._run, name="control-loop", daemon=True)
         self._thread.start()
 
     def stop(self, timeout: float = 2.0) -> None:
+        """Stop ticking (the robot holds its last target), finish the recording, stop perception."""
         self._halt.set()
         self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout)
             self._thread = None
-        if self.recorder.active:
-            self._finish_recording()
+        self.finish_recording()
         self.recorder.wait()
-        for result in self.recorder.poll():
-            self._after_recording(result)
+        self._collect_recordings()
+        if self.perception is not None:
+            self.perception.stop()
 
     # ---- the control thread ----------------------------------------------------------------
 
@@ -203,71 +169,64 @@ class ControlLoop:
                     break
                 if self._wake.wait(remaining):
                     self._wake.clear()
-                    self._serve_stops(tick_running=False)
+                    self._serve_stops()
             if self._halt.is_set():
                 break
             try:
                 self.step()
             except Exception as err:  # a bug must not leave the robot moving
                 self.robot.hold()
-                self.s.mode, self.s.q_target = Mode.HOLD, None
-                self.s.message = f"control loop error, holding: {type(err).__name__}: {err}"
+                self.q_target = None
+                self.switch(Hold())
+                self.message = f"control loop error, holding: {type(err).__name__}: {err}"
 
     def step(self) -> Snapshot:
         """One tick. The thread calls it on schedule; tests may call it directly."""
-        s = self.s
         t0 = self.timer.start_tick()
         state = self.robot.read()
-        s.last_truth = state.truth
-        if s.q_target is None:
-            s.q_target = state.q.copy()
+        self.last_truth = state.truth
+        if self.q_target is None:
+            self.q_target = state.q.copy()
         self.timer.section("read")
-        self._serve_stops(tick_running=True)
+        self._serve_stops()
         self._drain(state)
+        self.timer.section("intents")
         self._perceive(state)
         self.timer.section("perception")
-        target = self._decide(state)
-        self.timer.section("decide")
+        target = self._mode_target(state)
+        self.timer.section("mode")
         held = self._send(state, target)
         t_cmd = self.clock()
         self.timer.section("command")
-        self._record(state, held)
-        for result in self.recorder.poll():
-            self._after_recording(result)
+        self._record(state)
         self.timer.section("record")
-        self.tick_log.append(TickRecord(self._tick, t0, t_cmd, s.mode.value, held))
+        snap = build_snapshot(self, state, t0)
+        self.timer.section("publish")
+        self.tick_log.append(TickRecord(self.tick, t0, t_cmd, self.mode.kind.value, held))
         compute = self.timer.end_tick()
-        if compute > self.safety.config.overrun_ticks * self.dt and s.mode in (Mode.TELEOP, Mode.AUTONOMOUS):
-            self._trip(f"loop_overrun: tick took {compute * 1e3:.0f} ms")
-        snap = self._snapshot(state, t0)
+        if compute > self.safety.config.overrun_ticks * self.dt and self.mode.kind in (Mode.TELEOP, Mode.AUTONOMOUS):
+            self.trip(Trip(SafetyRule.LOOP_OVERRUN, f"tick took {compute * 1e3:.0f} ms"))
+            snap = build_snapshot(self, state, t0)
         self.bus.publish(snap)
-        self._tick += 1
+        self.tick += 1
         return snap
 
-    def _serve_stops(self, tick_running: bool) -> None:
+    def _serve_stops(self) -> None:
         with self._stop_lock:
             stops, self._pending_stops = self._pending_stops, []
         for t_posted, intent in stops:
             self._last_stop_t = max(self._last_stop_t, t_posted)
             self.robot.hold()
             now = self.clock()
-            s = self.s
-            s.q_target = None  # re-anchored to the measured angles at the next read
-            s.jog = None
-            s.hand_targets = s.goal_pose = s.then_autonomous = None
-            if s.autonomy is not None:
-                s.autonomy_ended = f"aborted: {getattr(intent, 'reason', 'e-stop')}"
-                self._end_autonomy()
+            self.q_target = None  # re-anchored to the measured angles at the next read
             if isinstance(intent, I.EStop):
-                s.estop = True
-                s.mode = Mode.ESTOP
-                s.message = "E-STOP latched: clear it to move again"
-            elif s.mode != Mode.ESTOP:
-                s.mode = Mode.HOLD
-                s.message = f"stopped: {intent.reason}"
-            if self.recorder.active and s.autonomy is None and isinstance(intent, I.EStop):
-                self._finish_recording()
-            self.tick_log.append(TickRecord(self._tick, now, now, s.mode.value, True,
+                self.estop = True
+                self.switch(Hold(Mode.ESTOP), RunEnd(EndReason.ESTOP))
+                self.message = "E-STOP latched: clear it to move again"
+                self.finish_recording()
+            elif not self.estop:
+                self.hold(f"stopped: {intent.reason}", RunEnd(EndReason.ABORTED, intent.reason))
+            self.tick_log.append(TickRecord(self.tick, now, now, self.mode.kind.value, True,
                                             event=type(intent).__name__, t_posted=t_posted))
 
     def _drain(self, state: RobotState) -> None:
@@ -279,324 +238,130 @@ class ControlLoop:
             if isinstance(intent, I.MOTION) and t_posted <= self._last_stop_t:
                 continue  # asked for before the stop: a stop cancels what was queued, not just what runs
             try:
-                self._apply(intent, state)
+                HANDLERS[type(intent)](self, intent, state)
             except UserError as err:
-                self.s.message = str(err)
+                self.message = str(err)
 
-    def _motion_allowed(self) -> str | None:
-        if self.s.estop:
-            return "E-STOP is latched"
-        if self.s.fault:
-            return f"safety fault: {self.s.fault} (acknowledge it first)"
-        return None
+    def _perceive(self, state: RobotState) -> None:
+        if self.perception is None:
+            return
+        rgb, truth, t = state.rgb, state.truth, state.t
+        if self.camera is not None:  # a real camera next to the (sim) robot: no ground truth for it
+            frame = self.camera.read_latest(max_age_ms=self.safety.config.stale_perception_ms)
+            rgb, truth, t = (frame.rgb, None, frame.t) if frame is not None else (None, None, t)
+        if rgb is not None:
+            self.camera_rgb = rgb
+            self.perception.offer(rgb, truth, t)
+        seen = self.perception.latest()
+        if seen is not None and seen is not self.seen:
+            self.seen = seen
+            if seen.result.ok:
+                self.seen_ok_t = seen.frame_t
 
-    def _apply(self, intent: I.Intent, state: RobotState) -> None:
-        s = self.s
-        match intent:
-            case I.Jog():
-                if (why := self._motion_allowed()) or s.autonomy is not None:
-                    s.message = why or "autonomous run in progress"
-                    return
-                s.mode, s.jog = Mode.TELEOP, intent
-                s.jog_expires = self.clock() + self.config.jog_timeout_s
-                s.hand_targets = None
-            case I.SetHandTargets():
-                if (why := self._motion_allowed()) or s.autonomy is not None:
-                    s.message = why or "autonomous run in progress"
-                    return
-                tips = self.model.thumb_tips(s.q_target)
-                targets = s.hand_targets if s.hand_targets is not None else tips.copy()
-                if intent.left is not None:
-                    targets[0] = intent.left
-                if intent.right is not None:
-                    targets[1] = intent.right
-                s.mode, s.hand_targets, s.jog = Mode.TELEOP, targets, None
-            case I.GoHome() | I.Retreat():
-                if why := self._motion_allowed():
-                    s.message = why
-                    return
-                s.goal_pose = self.model.pose(getattr(intent, "pose", "dressing_home"))
-                s.mode, s.jog, s.hand_targets = Mode.HOMING, None, None
-            case I.ClearEStop():
-                if s.estop:
-                    s.estop, s.mode, s.message = False, Mode.HOLD, "E-STOP cleared"
-            case I.ClearFault():
-                if s.fault:
-                    s.message, s.fault = f"fault acknowledged: {s.fault}", None
-            case I.SetPrompts():
-                s.prompts = intent.prompts
-                if self.pipeline is not None:
-                    self.pipeline.set_prompts(intent.prompts)
-            case I.StartRecording():
-                kind = intent.meta.get("kind", "demo")
-                if kind not in ("demo", "trial"):
-                    raise UserError(f"unknown recording kind {kind!r}")
-                self._start_recording(intent, state, kind=kind)
-            case I.StopRecording():
-                self._finish_recording(discard=intent.discard)
-            case I.StartAutonomous():
-                self._start_autonomy(intent, state)
-            case I.UsePolicy():
-                if s.autonomy is not None:
-                    raise UserError("cannot change the policy during an autonomous run")
-                self.policy = intent.runner
-                s.message = f"policy: {getattr(intent.runner, 'name', 'none')}"
-            case I.ResetScene():
-                self._reset_scene(intent)
-            case I.MarkPhase():
-                s.marked_phase = Phase(intent.phase)
-
-    def _reset_scene(self, intent: I.ResetScene) -> None:
-        s = self.s
-        if s.mode not in (Mode.HOLD,) or s.autonomy is not None or self.recorder.active:
-            raise UserError("reset the scene only while the robot holds (not teleoperating, recording or running)")
-        set_condition = getattr(self.robot, "set_condition", None)
-        if set_condition is None:
-            raise UserError("scene control needs the simulated robot")
-        if intent.condition is not None:
-            set_condition(intent.condition)
-        else:
-            self.robot.reset_scene()
-        s.q_target = None  # the sim puts the robot back at dressing_home: re-anchor on the next read
-        s.skip_command = True  # and send nothing until that read, or we would pull it back
-        s.message = "scene reset"
-
-    # ---- modes ---------------------------------------------------------------------------------
-
-    def _decide(self, state: RobotState) -> np.ndarray | None:
-        """The target for this tick, or None to hold."""
-        s = self.s
-        if s.mode in (Mode.HOLD, Mode.ESTOP):
+    def _mode_target(self, state: RobotState) -> np.ndarray | None:
+        mode = self.mode
+        try:
+            target = mode.target(TickInput(state, self.q_target, self.seen, self.seen_ok_t, self.clock()))
+        except Tripped as tripped:
+            self.trip(tripped.trip)
             return None
-        if s.mode == Mode.HOMING:
-            q_next = self.teleop.move_toward(s.q_target, s.goal_pose, self.config.home_speed_fraction, self.dt)
-            if np.max(np.abs(q_next - s.goal_pose)) < self.config.home_tolerance_rad:
-                q_next = s.goal_pose.copy()
-                s.goal_pose = None
-                s.mode = Mode.HOLD
-                s.message = "at dressing_home"
-                if s.then_autonomous is not None:
-                    start, s.then_autonomous = s.then_autonomous, None
-                    self._queue.put((self.clock(), start))
-            return q_next
-        if s.mode == Mode.TELEOP:
-            if s.jog is not None and self.clock() <= s.jog_expires:
-                q_next, _ = self.teleop.targets(s.q_target, s.jog.jog, s.jog.pattern)
-                return q_next
-            s.jog = None
-            if s.hand_targets is not None:
-                frames = dict(zip(THUMB_TIP_FRAMES, s.hand_targets, strict=True))
-                return self.teleop.ik.solve(s.q_target, frames, dt=self.dt).q
-            return s.q_target
-        if s.mode == Mode.AUTONOMOUS:
-            return self._autonomous_target(state)
-        return None
+        if mode.finished is not None:
+            self.hold(mode.finished, RunEnd(EndReason.COMPLETED))
+            if isinstance(mode, Homing) and mode.then is not None:
+                self._queue.put((self.clock(), mode.then))  # the start that waited for this move
+        return target
 
     def _send(self, state: RobotState, target: np.ndarray | None) -> bool:
         """Command the target through the safety supervisor; return True when the robot holds."""
-        s = self.s
-        if s.skip_command:
-            s.skip_command = False
+        if self.skip_command:
+            self.skip_command = False
             return True
         with self._stop_lock:
             stop_pending = bool(self._pending_stops)
         if stop_pending:
-            self._serve_stops(tick_running=True)
+            self._serve_stops()
             target = None
         if target is not None:
-            verdict = self.safety.check(state.q, s.q_target, target, state.tau, state.tactile)
+            verdict = self.safety.check(state.q, self.q_target, target, state.tau, state.tactile)
             if not verdict.ok:
-                self._trip(verdict.reason)
+                self.trip(verdict.trip)
                 target = None
         if target is None:
-            if s.q_target is None:
-                s.q_target = state.q.copy()
-            self.robot.command(s.q_target)  # hold where we last aimed: no creep
+            if self.q_target is None:
+                self.q_target = state.q.copy()
+            self.robot.command(self.q_target)  # hold where we last aimed: no creep
             return True
-        s.q_target = self.robot.command(target)
+        self.q_target = self.robot.command(target)
         return False
 
-    def _trip(self, reason: str) -> None:
-        s = self.s
-        s.fault = s.last_trip = reason
-        if self.recorder.active:
-            s.recording_trip = reason
-        s.message = f"safety trip: {reason}"
-        if s.autonomy is not None:
-            s.autonomy_ended = f"fault: {reason}"
-            self._end_autonomy()
-        s.mode, s.jog, s.hand_targets, s.goal_pose, s.then_autonomous = Mode.HOLD, None, None, None, None
-        s.q_target = None  # this tick's (or the next tick's) command holds at the measured angles
-
-    # ---- perception and autonomy ---------------------------------------------------------------
-
-    def _perceive(self, state: RobotState) -> None:
-        s = self.s
-        rgb, truth = state.rgb, state.truth
-        if self.camera is not None:  # a real camera next to the (sim) robot: no ground truth for it
-            frame = self.camera.read_latest(max_age_ms=self.safety.config.stale_perception_ms)
-            rgb, truth = (frame.rgb if frame is not None else None), None
-        if self.pipeline is None or rgb is None or id(rgb) == s.last_rgb_id:
+    def _record(self, state: RobotState) -> None:
+        self._collect_recordings()
+        if not self.recording.active:
             return
-        s.last_rgb_id = id(rgb)
-        s.rgb = rgb
-        s.perception = self.pipeline.step(rgb, truth)
-        if s.perception.error is None:
-            s.last_frame_t = state.t
-        elif s.autonomy is not None:
-            self._trip(f"perception_error: {s.perception.error}")
+        phase = state.truth.phase if state.truth is not None else self.marked_phase
+        failed = self.recording.append(state, self.seen, self.camera_rgb, self.q_target, self.mode.kind.value,
+                                       int(phase))
+        if failed is not None:
+            self._after_recording(failed)
+        elif self.recording.due:
+            self.finish_recording()
 
-    def _start_autonomy(self, intent: I.StartAutonomous, state: RobotState) -> None:
-        s = self.s
-        if why := self._motion_allowed():
-            raise UserError(f"cannot start: {why}")
-        if self.policy is None:
-            raise UserError("cannot start: no policy checkpoint is loaded")
-        missing = list(s.prompts.missing()) if s.prompts is not None else list(OBJECTS)
-        if missing:
-            raise UserError(f"cannot start: click the {' and the '.join(missing)} on the camera image first")
-        if not self.safety.check_start_pose(state.q, self.home).ok:
-            s.goal_pose, s.then_autonomous, s.mode = self.home.copy(), intent, Mode.HOMING
-            s.message = "moving to dressing_home first"
+    # ---- what modes and handlers use (control thread) -----------------------------------------
+
+    def refuse_motion(self, during_run: bool = False) -> None:
+        """Raise UserError when the robot may not start moving now."""
+        if why := self.motion_refused():
+            raise UserError(why)
+        if during_run and self.running is not None:
+            raise UserError("autonomous run in progress")
+
+    def motion_refused(self) -> str | None:
+        if self.estop:
+            return "E-STOP is latched"
+        if self.fault is not None:
+            return f"safety fault: {self.fault} (acknowledge it first)"
+        return None
+
+    def switch(self, mode: ControlMode, end: RunEnd | None = None) -> None:
+        """Leave the current mode (saying why) and enter ``mode``: the one place modes change."""
+        old, self.mode = self.mode, mode
+        if old is mode:
             return
-        self.policy.reset()
-        s.autonomy = _Autonomy(ticks=intent.ticks, trial=intent.trial, last_frame_t=self.clock())
-        s.autonomy_ended = None
-        s.mode, s.jog, s.hand_targets = Mode.AUTONOMOUS, None, None
-        s.message = "autonomous run started"
-        if intent.trial is not None and not self.recorder.active:
-            self._start_recording(I.StartRecording(intent.client_id, meta=intent.trial, auto_stop_ticks=0),
-                                  state, kind="trial")
+        old.exit(end)
+        if isinstance(old, Autonomy) and old.trial is not None:
+            self.finish_recording(end=old.ended)
+        if isinstance(mode, Autonomy):
+            self.run = mode
+        mode.enter()
 
-    def _autonomous_target(self, state: RobotState) -> np.ndarray | None:
-        s, run = self.s, self.s.autonomy
-        if state.t - s.last_frame_t > self.safety.config.stale_perception_ms / 1e3:
-            self._trip(f"stale_perception: no new mask for {(state.t - s.last_frame_t) * 1e3:.0f} ms")
-            return None
-        p = s.perception
-        idx = self.model.arm_indices
-        obs = PolicyObservation(
-            masked_depth=p.masked_depth, masks=p.masks, rgb=s.rgb,
-            q_arm=state.q[idx], tau_arm=state.tau[idx], tactile=state.tactile,
-        )
-        t = time.perf_counter()
-        out = self.policy.step(obs)
-        s.policy_ms = (time.perf_counter() - t) * 1e3
-        s.keypoints_now, s.keypoints_next = out.keypoints_now, out.keypoints_next
-        target = s.q_target.copy()
-        target[idx] = out.q_arm_next
-        # The policy proposes; limits are enforced by clipping its step to the velocity rating.
-        step = np.clip(target - s.q_target, -self.safety.max_step, self.safety.max_step)
-        run.tick += 1
-        if run.tick >= run.ticks:
-            s.autonomy_ended = "completed"
-            self._end_autonomy()
-            s.mode = Mode.HOLD
-        return s.q_target + step
+    def hold(self, message: str, end: RunEnd | None = None) -> None:
+        self.switch(Hold(), end)
+        self.message = message
 
-    def _end_autonomy(self) -> None:
-        s = self.s
-        run, s.autonomy = s.autonomy, None
-        if run is not None and run.trial is not None and self.recorder.active:
-            self._finish_recording(outcome={"ended": s.autonomy_ended})
+    def trip(self, trip: Trip) -> None:
+        """A safety rule fired: hold on this tick and latch the fault."""
+        self.fault = self.last_trip = trip
+        self.recording.note_trip(trip)
+        self.hold(f"safety trip: {trip}", RunEnd(EndReason.FAULT, trip=trip))
+        self.q_target = None  # this tick's (or the next tick's) command holds at the measured angles
 
-    # ---- recording ------------------------------------------------------------------------------
+    def start_recording(self, context: dict, kind: str, source: str, auto_stop_ticks: int) -> None:
+        self.marked_phase = Phase.APPROACH  # marks from the last run must not label this one
+        prompts = self.prompts.to_json() if self.prompts is not None else {}
+        path = self.recording.start(context, kind, source, prompts, auto_stop_ticks)
+        self.message = f"recording {path.name}"
 
-    def _start_recording(self, intent: I.StartRecording, state: RobotState, kind: str = "demo") -> None:
-        meta = EpisodeMeta(kind=kind, joint_names=list(self.model.joint_names), source="teleop")
-        for key, value in intent.meta.items():
-            if hasattr(meta, key):
-                setattr(meta, key, value)
-        meta.prompts = self.s.prompts.to_json() if self.s.prompts is not None else {}
-        folder = "demos" if kind == "demo" else f"trials/{intent.meta.get('participant', 'adhoc')}"
-        if kind == "trial":
-            meta.source = "policy" if self.s.autonomy is not None else "teleop"
-            meta.outcome = {"trial": {k: v for k, v in intent.meta.items() if not hasattr(meta, k)}}
-        self.s.marked_phase = Phase.APPROACH  # marks from the last run must not label this one
-        self.s.recording_trip = None
-        path = self.recorder.start(meta, intent.auto_stop_ticks, folder=folder)
-        self.s.record_error = None
-        self.s.message = f"recording {path.name}"
+    def finish_recording(self, discard: bool = False, end: RunEnd | None = None) -> None:
+        path = self.recording.finish(self.last_truth, end=end, discard=discard)
+        if path is not None:
+            self.message = f"{'discarding' if discard else 'saving'} {path.name}"
 
-    def _finish_recording(self, discard: bool = False, outcome: dict | None = None) -> None:
-        if not self.recorder.active:
-            return
-        outcome = dict(outcome or {})
-        truth = self.s.last_truth
-        if truth is not None:
-            outcome.update(insert_success=truth.insert_success, dress_success=truth.dress_success,
-                           failure=truth.failure, phase=int(truth.phase))
-        if self.s.recording_trip:
-            outcome["safety_trip"] = self.s.recording_trip
-        path = self.recorder.stop(discard=discard, outcome=outcome)
-        self.s.message = f"{'discarding' if discard else 'saving'} {path.name}"
+    def _collect_recordings(self) -> None:
+        for result in self.recording.poll():
+            self._after_recording(result)
 
     def _after_recording(self, result: RecordingResult) -> None:
-        s = self.s
         self.finished_recordings.put(result)
-        if result.error:
-            s.record_error = result.error
-            s.message = result.error
-            if s.mode not in (Mode.HOLD, Mode.ESTOP):
-                self._trip(f"recording_failed: {result.error}")
-        elif result.path is not None:
-            s.last_saved = str(result.path)
-            s.message = f"saved {result.path.name} ({result.frames} ticks)"
-        else:
-            s.message = f"discarded ({result.frames} ticks)"
-
-    def _record(self, state: RobotState, held: bool) -> None:
-        if not self.recorder.active:
-            return
-        s, idx = self.s, self.model.arm_indices
-        p = s.perception
-        rgb = s.rgb if s.rgb is not None else state.rgb
-        h, w = rgb.shape[:2] if rgb is not None else self.image_size
-        rgb = rgb if rgb is not None else np.zeros((h, w, 3), np.uint8)
-        masks = p.masks if p is not None and p.masks.shape[1:] == (h, w) else np.zeros((len(OBJECTS), h, w), bool)
-        depth = p.depth if p is not None and p.depth.shape == (h, w) else np.zeros((h, w), np.float32)
-        phase = state.truth.phase if state.truth is not None else s.marked_phase
-        frame = EpisodeFrame(
-            t=state.t, rgb=rgb, masks=masks, depth=depth,
-            q=state.q[idx].astype(np.float32), tau=state.tau[idx].astype(np.float32),
-            tactile=state.tactile.astype(np.float32), command=s.q_target[idx].astype(np.float32),
-            q_all=state.q.astype(np.float32), phase=int(phase), mode=s.mode.value,
-        )
-        result = self.recorder.append(frame)
-        if result is not None:
-            self._after_recording(result)
-        elif self.recorder.due:
-            self._finish_recording()
-
-    # ---- publishing -------------------------------------------------------------------------------
-
-    def _snapshot(self, state: RobotState, t0: float) -> Snapshot:
-        s = self.s
-        p = s.perception
-        run = s.autonomy
-        rec = self.recorder
-        return Snapshot(
-            tick=self._tick, t=t0, mode=s.mode, q=state.q,
-            q_target=s.q_target if s.q_target is not None else state.q, tau=state.tau,
-            tactile=state.tactile, thumb_tips=self.model.thumb_tips(state.q),
-            hand_targets=None if s.hand_targets is None else s.hand_targets.copy(),
-            phase=state.truth.phase if state.truth is not None else s.marked_phase,
-            loop=self.timer.stats() if self._tick % 10 == 0 or self.bus.latest() is None else self.bus.latest().loop,
-            controller_id=self.roles.controller,
-            safety=SafetyStatus(s.estop, s.fault, s.last_trip),
-            recording=RecordingStatus(rec.active, rec.frames, rec.auto_stop_ticks,
-                                      str(rec.path) if rec.path else None, s.last_saved, s.record_error),
-            autonomy=AutonomyStatus(
-                active=run is not None, tick=run.tick if run else 0, ticks=run.ticks if run else 0,
-                checkpoint=getattr(self.policy, "name", None), ended=s.autonomy_ended,
-                keypoints_now=s.keypoints_now, keypoints_next=s.keypoints_next, policy_ms=s.policy_ms,
-            ),
-            perception=PerceptionView(
-                frame_index=p.frame_index if p else -1, rgb=s.rgb if s.rgb is not None else state.rgb,
-                masks=p.masks if p else None, depth=p.depth if p else None,
-                latency_ms=p.latency_ms if p else 0.0, error=p.error if p else None,
-                depth_m=getattr(state.truth, "depth_m", None),
-            ),
-            prompts=s.prompts.to_json() if s.prompts is not None else {},
-            message=s.message,
-        )
+        self.message = self.recording.collect(result)
+        if result.error and self.mode.kind not in (Mode.HOLD, Mode.ESTOP):
+            self.trip(Trip(SafetyRule.RECORDING_FAILED, result.error))

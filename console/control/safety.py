@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from console.control.outcome import SafetyRule, Trip
 from console.robot.model import RobotModel
 
 
@@ -27,13 +28,26 @@ class SafetyConfig:
     min_hand_distance_m: float = 0.02  # thumb tip to thumb tip
     start_pose_tolerance_rad: float = 0.06  # arms must be this close to dressing_home to start autonomy
     stale_perception_ms: float = 250.0  # no new mask for this long during autonomy -> hold
+    min_perception_hz: float = 15.0  # an autonomous run starts only when perception keeps up (policy: 20 Hz)
     overrun_ticks: float = 2.0  # a tick taking this many periods -> hold
 
 
 @dataclass(frozen=True)
 class Verdict:
-    ok: bool
-    reason: str | None = None  # "rule_name: detail" when not ok
+    """Pass, or the trip that refuses this command."""
+
+    trip: Trip | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.trip is None
+
+
+OK = Verdict()
+
+
+def _trip(rule: SafetyRule, detail: str) -> Verdict:
+    return Verdict(Trip(rule, detail))
 
 
 class SafetySupervisor:
@@ -61,45 +75,47 @@ class SafetySupervisor:
         bad = np.flatnonzero((q_target < self.lower - eps) | (q_target > self.upper + eps))
         if bad.size:
             i = bad[0]
-            return Verdict(False, f"joint_position_limit: {names[i]} target {np.degrees(q_target[i]):.1f} deg "
+            return _trip(SafetyRule.JOINT_POSITION_LIMIT, f"{names[i]} target {np.degrees(q_target[i]):.1f} deg "
                                   f"outside [{np.degrees(self.lower[i]):.1f}, {np.degrees(self.upper[i]):.1f}]")
         step = np.abs(q_target - q_previous_target)
         bad = np.flatnonzero(step > self.max_step * 1.05 + eps)
         if bad.size:
             i = bad[0]
-            return Verdict(False, f"velocity_limit: {names[i]} step {np.degrees(step[i]) / self.dt:.0f} deg/s "
+            return _trip(SafetyRule.VELOCITY_LIMIT, f"{names[i]} step {np.degrees(step[i]) / self.dt:.0f} deg/s "
                                   f"> {np.degrees(self.max_step[i]) / self.dt:.0f} deg/s")
         jump = np.abs(q_target - q_measured)
         bad = np.flatnonzero(jump > self.config.max_target_jump_rad)
         if bad.size:
             i = bad[0]
-            return Verdict(False, f"target_jump: {names[i]} target {np.degrees(jump[i]):.1f} deg from measured")
+            return _trip(SafetyRule.TARGET_JUMP, f"{names[i]} target {np.degrees(jump[i]):.1f} deg from measured")
         arms = self.model.arm_indices  # the joints whose torque is sensed (the hands' is not)
         bad = arms[np.abs(tau[arms]) > self.max_torque[arms]]
         if bad.size:
             i = bad[0]
-            return Verdict(False, f"torque_limit: {names[i]} {tau[i]:.1f} Nm > {self.max_torque[i]:.1f} Nm")
+            return _trip(SafetyRule.TORQUE_LIMIT, f"{names[i]} {tau[i]:.1f} Nm > {self.max_torque[i]:.1f} Nm")
         if tactile.size and float(np.max(tactile)) > self.config.tactile_limit_n:
             side = ("left", "right")[int(np.argmax(tactile))]
-            return Verdict(False, f"tactile_limit: {side} thumb {float(np.max(tactile)):.1f} N "
+            return _trip(SafetyRule.TACTILE_LIMIT, f"{side} thumb {float(np.max(tactile)):.1f} N "
                                   f"> {self.config.tactile_limit_n:.0f} N")
         tips = self.model.thumb_tips(q_target)
         for side, p in zip(("left", "right"), tips, strict=True):
             if np.any(p < self.box_min) or np.any(p > self.box_max):
-                return Verdict(False, f"workspace: {side} thumb at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m "
+                return _trip(SafetyRule.WORKSPACE, f"{side} thumb at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m "
                                       f"leaves the box")
         gap = float(np.linalg.norm(tips[0] - tips[1]))
         if gap < self.config.min_hand_distance_m:
-            return Verdict(False, f"hand_distance: thumbs {gap * 100:.1f} cm apart "
+            return _trip(SafetyRule.HAND_DISTANCE, f"thumbs {gap * 100:.1f} cm apart "
                                   f"< {self.config.min_hand_distance_m * 100:.1f} cm")
-        return Verdict(True)
+        return OK
 
-    def check_start_pose(self, q: np.ndarray, home: np.ndarray) -> Verdict:
-        """Autonomy starts only from dressing_home (arms), so the policy sees what it was trained on."""
+    def start_pose_error(self, q: np.ndarray, home: np.ndarray) -> str | None:
+        """Autonomy starts only from dressing_home (arms), so the policy sees what it was trained on.
+
+        None when the arms are there, else which joint is how far off (a precondition, not a trip)."""
         idx = self.model.arm_indices
         err = np.abs(q[idx] - home[idx])
         i = int(np.argmax(err))
         if err[i] > self.config.start_pose_tolerance_rad:
             name = self.model.joint_names[idx[i]]
-            return Verdict(False, f"start_pose: {name} is {np.degrees(err[i]):.1f} deg from dressing_home")
-        return Verdict(True)
+            return f"{name} is {np.degrees(err[i]):.1f} deg from dressing_home"
+        return None

@@ -8,6 +8,7 @@ from enum import Enum
 
 import numpy as np
 
+from console.control.outcome import RunEnd, Trip
 from console.control.timer import LoopStats
 from console.robot.state import Phase
 
@@ -23,8 +24,8 @@ class Mode(str, Enum):
 @dataclass(frozen=True)
 class SafetyStatus:
     estop: bool
-    fault: str | None  # the latched trip reason, None when clear
-    last_trip: str | None  # the most recent trip reason, kept for display after a clear
+    fault: Trip | None  # the latched trip, None when clear
+    last_trip: Trip | None  # the most recent trip, kept for display after a clear
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,7 @@ class AutonomyStatus:
     tick: int
     ticks: int
     checkpoint: str | None
-    ended: str | None  # why the last run ended: "completed", "aborted: ...", "fault: ..."
+    ended: RunEnd | None  # how the last run ended, None while none has
     keypoints_now: np.ndarray | None  # (O, k, 3) x, y in [0, 1] image coords, z masked depth
     keypoints_next: np.ndarray | None
     policy_ms: float
@@ -60,6 +61,8 @@ class PerceptionView:
     latency_ms: float
     error: str | None
     depth_m: np.ndarray | None = None  # (H, W) metric depth when the backend knows it (sim), else None
+    rate_hz: float = 0.0  # frames perception finished per second (its own rate, not the loop's)
+    age_ms: float | None = None  # how old the perceived frame is at this tick
 
 
 @dataclass(frozen=True)

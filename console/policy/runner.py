@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -36,6 +37,18 @@ class PolicyOutput:
     keypoints_next: np.ndarray  # (O, k, 3) predicted for the next tick; O = 2 (1 for no_sam_dam)
     tick: int  # steps since reset, 0-based
     latency_ms: float  # wall time of this step (preparation + network)
+
+
+class Policy(Protocol):
+    """What the control loop runs: ``PolicyRunner``, or any controller with the same three members."""
+
+    name: str  # shown in the console and logged with each trial
+
+    def reset(self) -> None:
+        """Forget the recurrent state: a new run starts."""
+
+    def step(self, obs: PolicyObservation) -> PolicyOutput:
+        """The next arm target for this tick's observation."""
 
 
 @dataclass(frozen=True)

@@ -140,7 +140,7 @@ class RunPanel:
         self.progress.value = round(100 * fraction, 1)
         self.left.value = round(min(100.0, 100 * snap.tactile[0] / self.limit), 1)
         self.right.value = round(min(100.0, 100 * snap.tactile[1] / self.limit), 1)
-        self.retreat.visible = bool(a.ended and a.ended.startswith(("aborted", "fault")) and not a.active)
+        self.retreat.visible = bool(a.ended and a.ended.interrupted and not a.active)
         if snap.tick % 4 == 0 and len(self._t) > 1:
             t = np.asarray(self._t)
             self.plot.data = (t, np.asarray(self._f[0]), np.asarray(self._f[1]), np.full(len(t), self.limit))

@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from console.config import ConsoleConfig
+from console.control.outcome import EndReason
 from console.control.safety import SafetyConfig
 from console.perception.evaluation import interior_point
 from console.perception.oracle import oracle_masks
@@ -61,6 +62,6 @@ def test_start_then_abort_holds_within_one_tick(console_factory, open_page, tiny
     after = [r for r in app.loop.tick_log if r.t_start > stop.t_posted and r.event is None]
     assert after and all(r.held for r in after), "a tick after the abort moved the robot"
     snap = app.loop.bus.latest()
-    assert snap.mode.value == "HOLD" and snap.autonomy.ended.startswith("aborted")
+    assert snap.mode.value == "HOLD" and snap.autonomy.ended.reason == EndReason.ABORTED
     # The operator then chooses: retreat home is offered.
     page.get_by_role("button", name="Retreat to home").wait_for()

@@ -17,6 +17,7 @@ from console.perception.depth import make_depth
 from console.perception.pipeline import PerceptionPipeline
 from console.perception.prompts import PromptSet
 from console.perception.segmenter import make_segmenter
+from console.perception.worker import PerceptionWorker
 from console.policy.runner import PolicyOutput
 from console.robot.ik import DualArmIK
 from console.robot.teleop import JogCommand, Pattern, TeleopMapper
@@ -56,14 +57,16 @@ def make_loop(robot_model, tmp_path):
         robots.append(robot)
         pipeline = PerceptionPipeline(make_segmenter(segmenter), make_depth("sim"))
         # Stepped by hand, ticks are as slow as the (shared) machine: only the overrun test itself
-        # asks for the real overrun watchdog.
+        # asks for the real overrun watchdog, and no test here depends on perception's wall-clock rate
+        # (the start refusal below 15 Hz is tested with a fake clock).
         safety = safety or SafetyConfig()
         if not overrun_watchdog:
             safety = dataclasses.replace(safety, overrun_ticks=1000.0)
+        safety = dataclasses.replace(safety, min_perception_hz=0.0)
         loop = ControlLoop(robot, robot_model, SafetySupervisor(robot_model, safety, 0.05),
                            TeleopMapper(robot_model, DualArmIK(robot_model)), Roles(),
                            Recorder(tmp_path / "sessions", list(robot_model.joint_names)),
-                           pipeline=pipeline, policy=policy, image_size=(48, 64), config=LoopConfig())
+                           perception=PerceptionWorker(pipeline, inline=True), policy=policy, image_size=(48, 64), config=LoopConfig())
         return loop
 
     yield make

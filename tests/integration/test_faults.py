@@ -43,7 +43,7 @@ def test_disk_full_while_recording_stops_the_recording_and_holds(make_loop, tmp_
         loop.step()
         loop.post(I.StartRecording(None, meta={"operator": "test"}, auto_stop_ticks=0))
         for _ in range(2000):
-            jog(loop, (0.0, 0.0, 0.002 if (loop._tick // 40) % 2 else -0.002))
+            jog(loop, (0.0, 0.0, 0.002 if (loop.tick // 40) % 2 else -0.002))
             snap = loop.step()
             if snap.recording.error:
                 break

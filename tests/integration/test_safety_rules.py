@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from console.control import intents as I
+from console.control.outcome import EndReason, SafetyRule
 from console.control.safety import SafetyConfig
 from console.control.snapshot import Mode
 from console.robot.teleop import Pattern
@@ -20,7 +21,7 @@ from tests.integration.conftest import ScriptedPolicy, jog, prompt_both, wait_fo
 def run_until_trip(loop, drive, max_ticks=200):
     """Call ``drive(loop)`` before each tick until the safety supervisor trips; return the tripping snapshot."""
     for _ in range(max_ticks):
-        before = loop.s.q_target.copy() if loop.s.q_target is not None else None
+        before = loop.q_target.copy() if loop.q_target is not None else None
         drive(loop)
         snap = loop.step()
         if snap.safety.fault:
@@ -34,7 +35,7 @@ def run_until_trip(loop, drive, max_ticks=200):
                 # The command sent on the tripping tick keeps the robot where it is, not where it was aimed.
                 assert np.abs(snap.q_target - snap.q).max() < 1e-9 or np.allclose(snap.q_target, before)
             return snap
-    raise AssertionError(f"no trip within {max_ticks} ticks; last message: {loop.s.message}")
+    raise AssertionError(f"no trip within {max_ticks} ticks; last message: {loop.message}")
 
 
 @pytest.mark.parametrize("rule, config, d, pattern", [
@@ -48,7 +49,7 @@ def test_teleop_into_each_rule_holds_with_its_reason(make_loop, rule, config, d,
     loop = make_loop(config, render=False)
     loop.step()
     snap = run_until_trip(loop, lambda lp: jog(lp, d, pattern))
-    assert snap.safety.fault.startswith(rule), snap.safety.fault
+    assert snap.safety.fault.rule == SafetyRule(rule), snap.safety.fault
     # Latched: new jogs are refused until the controller acknowledges the fault.
     jog(loop, d, pattern)
     after = loop.step()
@@ -64,12 +65,12 @@ def test_overstretching_the_sock_trips_the_tactile_limit(make_loop):
     ticks = iter(range(10_000))
 
     def drive(lp):
-        gap = np.linalg.norm(np.subtract(*lp.model.thumb_tips(lp.s.q_target)))
+        gap = np.linalg.norm(np.subtract(*lp.model.thumb_tips(lp.q_target)))
         closing = next(ticks) < 200 and gap > 0.036  # the opening goes on the thumbs below ~4 cm
         jog(lp, (0.0, -0.004 if closing else 0.004, 0.0), Pattern.ALTERNATING)
 
     snap = run_until_trip(loop, drive, max_ticks=300)
-    assert snap.safety.fault.startswith("tactile_limit"), snap.safety.fault
+    assert snap.safety.fault.rule == SafetyRule.TACTILE_LIMIT, snap.safety.fault
 
 
 def test_policy_pushing_a_joint_past_its_limit_trips(make_loop, robot_model):
@@ -80,8 +81,8 @@ def test_policy_pushing_a_joint_past_its_limit_trips(make_loop, robot_model):
     prompt_both(loop)
     loop.post(I.StartAutonomous(None, ticks=300))
     snap = run_until_trip(loop, lambda lp: None, max_ticks=400)
-    assert snap.safety.fault.startswith("joint_position_limit"), snap.safety.fault
-    assert snap.autonomy.ended.startswith("fault")
+    assert snap.safety.fault.rule == SafetyRule.JOINT_POSITION_LIMIT, snap.safety.fault
+    assert snap.autonomy.ended.reason == EndReason.FAULT
 
 
 def test_stale_perception_during_autonomy_trips(make_loop):
@@ -90,7 +91,7 @@ def test_stale_perception_during_autonomy_trips(make_loop):
     prompt_both(loop)
     loop.post(I.StartAutonomous(None, ticks=300))
     snap = run_until_trip(loop, lambda lp: __import__("time").sleep(0.06), max_ticks=20)
-    assert snap.safety.fault.startswith("stale_perception")
+    assert snap.safety.fault.rule == SafetyRule.STALE_PERCEPTION
 
 
 def test_overrunning_policy_trips_the_loop_watchdog(make_loop):
@@ -99,7 +100,7 @@ def test_overrunning_policy_trips_the_loop_watchdog(make_loop):
     prompt_both(loop)
     loop.post(I.StartAutonomous(None, ticks=300))
     snap = run_until_trip(loop, lambda lp: None, max_ticks=10)
-    assert snap.safety.fault.startswith("loop_overrun")
+    assert snap.safety.fault.rule == SafetyRule.LOOP_OVERRUN
 
 
 def test_perception_backend_raising_mid_run_stops_safely(make_loop):
@@ -109,16 +110,16 @@ def test_perception_backend_raising_mid_run_stops_safely(make_loop):
     loop.post(I.StartAutonomous(None, ticks=300))
     for _ in range(3):
         loop.step()
-    assert loop.s.mode == Mode.AUTONOMOUS
+    assert loop.mode.kind == Mode.AUTONOMOUS
 
     def broken(*args, **kwargs):
         raise RuntimeError("backend crashed")
 
-    loop.pipeline.segmenter.track = broken
+    loop.perception.pipeline.segmenter.track = broken
     import time
 
     snap = run_until_trip(loop, lambda lp: time.sleep(0.06), max_ticks=40)
-    assert snap.safety.fault.startswith("perception_error") and "backend crashed" in snap.safety.fault
+    assert snap.safety.fault.rule == SafetyRule.PERCEPTION_ERROR and "backend crashed" in snap.safety.fault.detail
 
 
 def test_start_pose_check_ramps_home_first(make_loop):
@@ -127,7 +128,7 @@ def test_start_pose_check_ramps_home_first(make_loop):
     for _ in range(15):
         jog(loop, (0.0, 0.0, 0.008))
         loop.step()
-    assert not loop.safety.check_start_pose(loop.bus.latest().q, loop.home).ok
+    assert loop.safety.start_pose_error(loop.bus.latest().q, loop.home) is not None
     prompt_both(loop)
     loop.post(I.StartAutonomous(None, ticks=300))
     modes = []
@@ -136,7 +137,7 @@ def test_start_pose_check_ramps_home_first(make_loop):
         if modes[-1] == Mode.AUTONOMOUS:
             break
     assert Mode.HOMING in modes and modes[-1] == Mode.AUTONOMOUS
-    assert loop.safety.check_start_pose(loop.bus.latest().q, loop.home).ok
+    assert loop.safety.start_pose_error(loop.bus.latest().q, loop.home) is None
 
 
 def test_autonomy_refuses_to_start_without_prompts_or_policy(make_loop):

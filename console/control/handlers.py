@@ -1,0 +1,144 @@
+"""One handler per intent, looked up by the intent's type (``HANDLERS``).
+
+Each handler runs on the control thread during the tick's drain step, after the stops. A handler
+refuses with ``UserError`` (its one line becomes the console's message) and then changes nothing;
+``post`` already refused actuation from anyone but the controller.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from console.control import intents as I
+from console.control.modes import Autonomy, Homing, Teleop
+from console.control.modes.autonomy import AutonomyLimits
+from console.control.snapshot import Mode
+from console.errors import UserError
+from console.robot.state import OBJECTS, Phase, RobotState
+
+if TYPE_CHECKING:
+    from console.control.loop import ControlLoop
+
+
+def _teleop(loop: ControlLoop) -> Teleop:
+    """The teleop mode, entered if the robot is not teleoperated yet (only from a non-autonomous mode)."""
+    loop.refuse_motion(during_run=True)
+    if not isinstance(loop.mode, Teleop):
+        loop.switch(Teleop(loop.teleop, loop.dt, loop.config.jog_timeout_s, loop.clock))
+    return loop.mode
+
+
+def jog(loop: ControlLoop, intent: I.Jog, state: RobotState) -> None:
+    _teleop(loop).jog(intent)
+
+
+def set_hand_targets(loop: ControlLoop, intent: I.SetHandTargets, state: RobotState) -> None:
+    _teleop(loop).set_hands(intent, loop.q_target)
+
+
+def go_to_pose(loop: ControlLoop, intent: I.GoHome | I.Retreat, state: RobotState,
+               then: I.StartAutonomous | None = None) -> None:
+    loop.refuse_motion(during_run=True)
+    pose = getattr(intent, "pose", "dressing_home")
+    c = loop.config
+    loop.switch(Homing(loop.teleop, loop.model.pose(pose), pose, c.home_speed_fraction, c.home_tolerance_rad,
+                       loop.dt, then=then))
+
+
+def clear_estop(loop: ControlLoop, intent: I.ClearEStop, state: RobotState) -> None:
+    if loop.estop:
+        loop.estop = False
+        loop.hold("E-STOP cleared")
+
+
+def clear_fault(loop: ControlLoop, intent: I.ClearFault, state: RobotState) -> None:
+    if loop.fault is not None:
+        loop.message, loop.fault = f"fault acknowledged: {loop.fault}", None
+
+
+def set_prompts(loop: ControlLoop, intent: I.SetPrompts, state: RobotState) -> None:
+    loop.prompts = intent.prompts
+    if loop.perception is not None:
+        loop.perception.pipeline.set_prompts(intent.prompts)
+
+
+def start_recording(loop: ControlLoop, intent: I.StartRecording, state: RobotState) -> None:
+    kind = intent.meta.get("kind", "demo")
+    source = "policy" if loop.running is not None else "teleop"
+    loop.start_recording(intent.meta, kind, source, intent.auto_stop_ticks)
+
+
+def stop_recording(loop: ControlLoop, intent: I.StopRecording, state: RobotState) -> None:
+    loop.finish_recording(discard=intent.discard)
+
+
+def start_autonomous(loop: ControlLoop, intent: I.StartAutonomous, state: RobotState) -> None:
+    if why := loop.motion_refused():
+        raise UserError(f"cannot start: {why}")
+    if loop.policy is None:
+        raise UserError("cannot start: no policy checkpoint is loaded")
+    missing = list(loop.prompts.missing()) if loop.prompts is not None else list(OBJECTS)
+    if missing:
+        raise UserError(f"cannot start: click the {' and the '.join(missing)} on the camera image first")
+    need = loop.safety.config.min_perception_hz
+    rate = loop.perception.rate_hz() if loop.perception is not None else 0.0
+    if rate < need:
+        raise UserError(f"cannot start: perception runs at {rate:.1f} Hz, the policy needs {need:.0f} Hz "
+                        f"(a faster segmenter or a GPU)")
+    if loop.safety.start_pose_error(state.q, loop.home) is not None:
+        go_to_pose(loop, I.GoHome(intent.client_id), state, then=intent)
+        loop.message = "moving to dressing_home first"
+        return
+    limits = AutonomyLimits(loop.model.arm_indices, loop.safety.max_step, loop.safety.config.stale_perception_ms / 1e3)
+    run = Autonomy(loop.policy, intent.ticks, limits, started_t=state.t, trial=intent.trial)
+    loop.switch(run)
+    loop.message = "autonomous run started"
+    if intent.trial is not None and not loop.recording.active:
+        loop.start_recording(intent.trial, "trial", "policy", auto_stop_ticks=0)
+
+
+def use_policy(loop: ControlLoop, intent: I.UsePolicy, state: RobotState) -> None:
+    if loop.running is not None:
+        raise UserError("cannot change the policy during an autonomous run")
+    loop.policy = intent.runner
+    loop.message = f"policy: {getattr(intent.runner, 'name', 'none')}"
+
+
+def reset_scene(loop: ControlLoop, intent: I.ResetScene, state: RobotState) -> None:
+    if loop.mode.kind != Mode.HOLD or loop.recording.active:
+        raise UserError("reset the scene only while the robot holds (not teleoperating, recording or running)")
+    set_condition = getattr(loop.robot, "set_condition", None)
+    if set_condition is None:
+        raise UserError("scene control needs the simulated robot")
+    if intent.condition is not None:
+        set_condition(intent.condition)
+    else:
+        loop.robot.reset_scene()
+    loop.q_target = None  # the sim puts the robot back at dressing_home: re-anchor on the next read
+    loop.skip_command = True  # and send nothing until that read, or we would pull it back
+    loop.message = "scene reset"
+
+
+def mark_phase(loop: ControlLoop, intent: I.MarkPhase, state: RobotState) -> None:
+    loop.marked_phase = Phase(intent.phase)
+
+
+Handler = Callable[["ControlLoop", Any, RobotState], None]
+
+HANDLERS: dict[type, Handler] = {
+    I.Jog: jog,
+    I.SetHandTargets: set_hand_targets,
+    I.GoHome: go_to_pose,
+    I.Retreat: go_to_pose,
+    I.ClearEStop: clear_estop,
+    I.ClearFault: clear_fault,
+    I.SetPrompts: set_prompts,
+    I.StartRecording: start_recording,
+    I.StopRecording: stop_recording,
+    I.StartAutonomous: start_autonomous,
+    I.UsePolicy: use_policy,
+    I.ResetScene: reset_scene,
+    I.MarkPhase: mark_phase,
+}
+"""Stop and EStop are not here: the loop serves them the moment they are posted (``ControlLoop.post``)."""
