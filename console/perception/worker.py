@@ -100,13 +100,17 @@ class PerceptionWorker:
             return self._latest
 
     def rate_hz(self, now: float | None = None) -> float:
-        """Finished frames per second over the last ``rate_window_s`` (0 until two have finished)."""
+        """Finished frames per second over the last ``rate_window_s`` (0 until two have finished).
+
+        The mean period of the recent frames, or the silence since the last one when that is longer:
+        a stalled segmenter's rate falls at once instead of a window later."""
         now = self.clock() if now is None else now
         with self._lock:
             recent = [t for t in self._done if now - t <= self.rate_window_s]
         if len(recent) < 2:
             return 0.0
-        return (len(recent) - 1) / max(now - recent[0], recent[-1] - recent[0], 1e-9)
+        period = (recent[-1] - recent[0]) / (len(recent) - 1)
+        return 1.0 / max(period, now - recent[-1], 1e-9)
 
     @property
     def busy(self) -> bool:
