@@ -4,8 +4,9 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 ARGS    ?=
+STRESS_S ?= 3600
 
-.PHONY: run test lint bench clean chromium
+.PHONY: run test test-stress lint bench clean chromium
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -27,6 +28,16 @@ chromium:
 test: $(STAMP) chromium
 	$(BIN)/ruff check console tests benchmarks
 	CI=$${CI:-true} HF_HUB_OFFLINE=1 $(BIN)/python -m pytest -q tests
+
+# `make test` with one core kept busy, like a slower machine of our kind. The busy loop is bounded by
+# `timeout $(STRESS_S)` and killed when pytest ends, whatever the outcome (or on Ctrl-C).
+test-stress: $(STAMP) chromium
+	$(BIN)/ruff check console tests benchmarks
+	@timeout $(STRESS_S) sh -c 'while :; do :; done' & hog=$$!; \
+	trap 'kill $$hog 2>/dev/null' EXIT INT TERM HUP; \
+	echo "test-stress: one core kept busy by pid $$hog (at most $(STRESS_S) s)"; \
+	CI=$${CI:-true} HF_HUB_OFFLINE=1 $(BIN)/python -m pytest -q tests; rc=$$?; \
+	kill $$hog 2>/dev/null; wait $$hog 2>/dev/null; exit $$rc
 
 bench: $(STAMP)
 	$(BIN)/dressing-console bench loop --json

@@ -137,6 +137,7 @@ class ConsoleUI:
         self.clients: dict[int, ClientConsole] = {}
         self._departed: set[int] = set()
         self._clients_lock = threading.Lock()
+        self._admitted = threading.Condition(self._clients_lock)  # notified when a console joins ``clients``
         server.on_client_connect(self._connect)
         server.on_client_disconnect(self._disconnect)
         server.initial_camera.position = (1.6, -1.6, 1.45)
@@ -175,7 +176,14 @@ class ConsoleUI:
                 self._departed.discard(client.client_id)
                 return
             self.clients[client.client_id] = console
+            self._admitted.notify_all()
         self.ctx.write_log(f"client {client.client_id} connected ({'controller' if became else 'observer'})")
+
+    def wait_console(self, client_id: int, timeout: float) -> ClientConsole | None:
+        """The client's console once it is fully built and admitted (None after ``timeout`` s)."""
+        with self._admitted:
+            self._admitted.wait_for(lambda: client_id in self.clients, timeout)
+            return self.clients.get(client_id)
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         if self.gate is not None:

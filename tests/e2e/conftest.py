@@ -1,7 +1,10 @@
 """Real-browser fixtures: one Debian Chromium per session (Playwright), a fresh console per test.
 
-Recipe from notes/e2e.md: llvmpipe WebGL flags, no environment map in test builds, readiness in
-four steps, assertions made on the server side (the loop's snapshots and tick log), never sleeps.
+Recipe from notes/e2e.md: llvmpipe WebGL flags, no environment map in test builds, assertions made on the
+server side (the loop's snapshots and tick log), never sleeps. Readiness is server-side state too (a known
+button shown, the client registered, its console built), never frame smoothness or a wall-clock rate: two
+software-rendered pages on a slow 2-core machine do not reach 4 fps. A test that clicks in the 3D canvas
+waits for what the click needs in the DOM (``wait_canvas``).
 """
 
 from __future__ import annotations
@@ -19,12 +22,10 @@ BASE = ["--headless", "--no-sandbox", "--disable-quic", "--no-first-run", "--dis
         "--disable-component-update", "--disable-sync", "--disable-dev-shm-usage"]
 GL = {"llvmpipe": ["--use-gl=angle", "--use-angle=gl-egl", "--ignore-gpu-blocklist"],
       "swiftshader": ["--disable-gpu"]}
-RAF_PROBE = "window.__f=[];const k=t=>{__f.push(t);requestAnimationFrame(k)};requestAnimationFrame(k);"
 CANVAS_OPAQUE = """() => { const cs=[...document.querySelectorAll('canvas')]; if(!cs.length) return false;
   const c=cs.reduce((a,b)=>a.width*a.height>=b.width*b.height?a:b); const o=getComputedStyle(c).opacity;
   return o===''||o==='1'; }"""
-FRAMES_SMOOTH = """() => { const f=window.__f||[]; if(f.length<22) return false; const g=f.slice(-21);
-  for(let i=1;i<g.length;i++){ if(g[i]-g[i-1]>250) return false; } return true; }"""
+READY_S = 90  # generous: page setup on a loaded 2-core machine is the slow part of every test
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -55,9 +56,11 @@ def open_page(browser, request):
     """Open the console in a fresh browser context and wait until it is really ready."""
     contexts = []
 
-    def open_(app, wait_button: str = "STOP", smooth: bool = True):
+    def open_(app, wait_button: str = "STOP"):
+        """Load the console; ready = ``wait_button`` shown, the client registered, its console built.
+
+        Behind a passcode gate nothing is built before the passcode: the test waits for that itself."""
         ctx = browser.new_context(viewport={"width": 1280, "height": 800})
-        ctx.add_init_script(RAF_PROBE)
         contexts.append(ctx)
         page = ctx.new_page()
         page.set_default_timeout(20_000)
@@ -65,16 +68,14 @@ def open_page(browser, request):
         page.on("console", lambda m: page.console_log.append(m.text))
         page.on("pageerror", lambda e: page.console_log.append(f"pageerror: {e}"))
         before = set(app.server.get_clients())
-        page.goto(f"http://127.0.0.1:{app.port}")
-        page.get_by_role("button", name=wait_button).first.wait_for(state="visible", timeout=90_000)
-        deadline = time.monotonic() + 90
-        while not (set(app.server.get_clients()) - before):
-            assert time.monotonic() < deadline, "the server never registered the browser"
-            time.sleep(0.05)
-        page.client_id = max(set(app.server.get_clients()) - before)
-        if smooth:
-            page.wait_for_function(CANVAS_OPAQUE, timeout=90_000, polling=100)
-            page.wait_for_function(FRAMES_SMOOTH, timeout=90_000, polling=100)
+        page.goto(f"http://127.0.0.1:{app.port}", timeout=READY_S * 1000)
+        page.get_by_role("button", name=wait_button).first.wait_for(state="visible", timeout=READY_S * 1000)
+        new = wait_for(lambda: set(app.server.get_clients()) - before, timeout=READY_S,
+                       message=lambda: "the server never registered the browser")
+        page.client_id = max(new)
+        if app.ui.gate is None:
+            assert app.ui.wait_console(page.client_id, timeout=READY_S) is not None, \
+                f"the console for client {page.client_id} was never built; log: {list(app.ui.ctx.log)[-3:]}"
         return page
 
     yield open_
@@ -93,6 +94,11 @@ def open_page(browser, request):
         ctx.close()
 
 
+def wait_canvas(page, timeout_s: float = READY_S) -> None:
+    """The 3D canvas has faded in, so clicks and screenshots reach the scene (a DOM state, not a frame rate)."""
+    page.wait_for_function(CANVAS_OPAQUE, timeout=timeout_s * 1000, polling=100)
+
+
 def wait_for(predicate, timeout: float = 10.0, interval: float = 0.02, message=None):
     """Poll a server-side condition (tests assert on the server, never on sleeps)."""
     deadline = time.monotonic() + timeout
@@ -107,5 +113,5 @@ def wait_for(predicate, timeout: float = 10.0, interval: float = 0.02, message=N
 def target_still(app) -> bool:
     """The commanded target did not change over two ticks (the deadman or a stop took effect)."""
     a = app.loop.bus.latest()
-    b = app.loop.bus.wait_newer(a.tick + 2, timeout=1.0)
+    b = app.loop.bus.wait_newer(a.tick + 2, timeout=10.0)  # returns after two ticks
     return bool(np.abs(b.q_target - a.q_target).max() < 1e-9)

@@ -14,7 +14,7 @@ PASSCODE_INPUT = ("xpath=//label[normalize-space()='Passcode']/ancestor::div"
 
 def test_passcode_gate(console_factory, open_page):
     app = console_factory(passcode="blue-sock-7")
-    page = open_page(app, wait_button="Enter", smooth=False)
+    page = open_page(app, wait_button="Enter")
     assert page.get_by_role("button", name="STOP").count() == 0, "nothing is shown before the passcode"
     assert app.ui.clients == {} and app.roles.controller is None
     field = page.locator(PASSCODE_INPUT)

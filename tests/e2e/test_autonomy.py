@@ -1,5 +1,5 @@
 """Start an autonomous run from the browser and abort it: the robot holds within one tick of the abort
-arriving server-side, read from the loop's own tick log."""
+arriving server-side (no tick started after it runs before the hold), read from the loop's own tick log."""
 
 from __future__ import annotations
 
@@ -35,10 +35,11 @@ def tiny_checkpoint(tmp_path_factory):
 def test_start_then_abort_holds_within_one_tick(console_factory, open_page, tiny_checkpoint):
     # A 3-epoch model wanders, and a software-rendering browser on 2 cores starves the sim camera and the
     # loop: a wide workspace and lenient camera and overrun watchdogs keep the supervisor from ending the
-    # run before the abort
-    # (both rules have their own tests in tests/integration/test_safety_rules.py).
+    # run before the abort, and no perception rate is required to start it, as in console_factory
+    # (the rules have their own tests in tests/integration/test_safety_rules.py and test_slow_perception.py).
     config = ConsoleConfig(safety=SafetyConfig(workspace_min=(-1.0, -1.0, 0.0), workspace_max=(2.0, 1.0, 2.0),
-                                               stale_perception_ms=2000.0, overrun_ticks=10.0))
+                                               stale_perception_ms=2000.0, overrun_ticks=10.0,
+                                               min_perception_hz=0.0))
     app = console_factory(policy=str(tiny_checkpoint), config=config)
     page = open_page(app)
     wait_for(lambda: app.loop.bus.latest().perception.rgb is not None)
@@ -56,8 +57,13 @@ def test_start_then_abort_holds_within_one_tick(console_factory, open_page, tiny
 
     page.get_by_role("button", name="Abort").click()
     stop = wait_for(lambda: next((r for r in reversed(app.loop.tick_log) if r.event == "Stop"), None))
-    assert stop.t_command - stop.t_posted < 0.05, "the hold was sent more than one tick after the abort arrived"
-    after = [r for r in app.loop.tick_log if r.t_start > stop.t_posted]
+    # Within one tick, counted in the loop's ticks, not in seconds (a starved 2-core machine can delay
+    # the whole loop; `dressing-console bench loop` measures the latency): no tick that started after
+    # the abort arrived ran before the hold was sent.
+    log = list(app.loop.tick_log)
+    before_hold = log[:log.index(stop)]
+    late = [r.tick for r in before_hold if r.event is None and r.t_start > stop.t_posted]
+    assert not late, f"ticks {late} started after the abort arrived and ran before the hold"
     wait_for(lambda: len([r for r in app.loop.tick_log if r.t_start > stop.t_posted]) >= 5)
     after = [r for r in app.loop.tick_log if r.t_start > stop.t_posted and r.event is None]
     assert after and all(r.held for r in after), "a tick after the abort moved the robot"

@@ -8,7 +8,7 @@ import pytest
 
 from console.perception.evaluation import interior_point, iou
 from console.perception.oracle import oracle_masks
-from tests.e2e.conftest import wait_for
+from tests.e2e.conftest import wait_canvas, wait_for
 
 pytestmark = pytest.mark.e2e
 
@@ -23,6 +23,7 @@ def screen_of_pixel(box, image_size, u, v):
 def test_click_and_shift_click_prompt_the_segmenter(console_factory, open_page):
     app = console_factory()
     page = open_page(app)
+    wait_canvas(page)  # the clicks below go to the camera image drawn in the 3D canvas
     page.get_by_role("button", name="Look through camera").click()
     client = app.server.get_clients()[page.client_id]
     wait_for(lambda: abs(client.camera.fov - app.ui.clients[page.client_id].scene.camera.vfov) < 1e-3)

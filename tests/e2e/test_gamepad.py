@@ -35,7 +35,7 @@ def _bridge(app, client_id):
 
 def test_pushed_stick_moves_the_hand_and_circle_stops(console_factory, open_page):
     app = console_factory()
-    page = open_page(app, smooth=False)
+    page = open_page(app)
     page.evaluate(FAKE_PAD)  # the script calls navigator.getGamepads() on every poll, so now is early enough
     bridge = _bridge(app, page.client_id)
     wait_for(lambda: bridge.last_report is not None and bridge.last_report.pad_id, timeout=20,

@@ -107,7 +107,7 @@ def test_record_a_demo_by_jogging_then_log_a_teleop_trial(console_factory, open_
     try:
         page = open_page(app)
         _record_and_trial(app, page, wiring.panels_of(page.client_id))
-        _observer_sees_but_cannot_record(app, open_page(app, smooth=False), wiring)
+        _observer_sees_but_cannot_record(app, open_page(app), wiring)
         assert wiring.errors == []
     finally:
         wiring.halt.set()
@@ -243,5 +243,5 @@ def _observer_sees_but_cannot_record(app, observer, wiring):
     observer.mouse.click(640, 700)
     observer.keyboard.press("r")  # the hotkey reaches the server; the loop refuses it
     observer.get_by_text("you are observing").first.wait_for()
-    after = app.loop.bus.wait_newer(tick + 4, timeout=2.0)
+    after = app.loop.bus.wait_newer(tick + 4, timeout=10.0)
     assert not after.recording.active

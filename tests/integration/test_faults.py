@@ -102,7 +102,9 @@ def test_browser_closing_mid_teleop_holds(console_factory):
         assert time.monotonic() < deadline
         time.sleep(0.05)
     me = app.roles.controller
-    for _ in range(5):
+    deadline = time.monotonic() + 20
+    while app.loop.bus.latest().mode != Mode.TELEOP:  # jog until the loop took it (however slow it runs)
+        assert time.monotonic() < deadline, app.loop.bus.latest().message
         jog(app.loop, (0.0, 0.0, 0.002), client_id=me)
         time.sleep(0.05)
     # Keep jogging from the controlling client while its browser goes away.
@@ -115,19 +117,18 @@ def test_browser_closing_mid_teleop_holds(console_factory):
         time.sleep(0.05)
     assert not app.loop.post(I.Jog(me, jog_command(), pattern())).ok, "a departed client's late jog is refused"
     tick = app.loop.bus.latest().tick
-    assert app.loop.bus.wait_newer(tick + 5, timeout=2.0).mode == Mode.HOLD
+    assert app.loop.bus.wait_newer(tick + 5, timeout=10.0).mode == Mode.HOLD
 
 
 def test_two_browsers_fighting_for_control(console_factory):
     app = console_factory(policy=None)
     stops = [threading.Event(), threading.Event()]
-    for s in stops:
+    for n, s in enumerate(stops, start=1):
         _fake_browser(app.port, s)
-        time.sleep(0.3)
-    deadline = time.monotonic() + 20
-    while len(app.ui.clients) < 2:
-        assert time.monotonic() < deadline
-        time.sleep(0.05)
+        deadline = time.monotonic() + 30
+        while len(app.ui.clients) < n:  # the first is admitted before the second connects
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
     first, second = sorted(app.ui.clients)
     assert app.roles.controller == first
     assert not app.loop.post(I.Jog(second, jog_command(), pattern())).ok, "the observer is refused"
