@@ -1,15 +1,23 @@
-"""Control-loop timing with the sim robot and a connected UI client, and abort latency.
+"""The 20 Hz tick as a running console sees it, and abort latency.
 
-Starts the real console (port 0, sim robot, builtin perception), connects a websocket client the
-way a browser does so the UI renders, jogs the hands, and measures:
-- achieved loop rate and per-tick compute (median, p99);
-- abort latency: Stop posted -> hold command sent, read from the loop's own tick log, both while
-  a teleop tick may be running ("busy") and with the loop idle between ticks.
+Starts the real console (port 0, sim robot on its own clock, the chosen segmenter and depth), and:
+1. idle: no client connected, measures the process's CPU (``idle_cpu_percent``, % of one core);
+2. connects a websocket client the way a browser does (the UI renders for it), prompts the sock and
+   the foot automatically from the sim's object ids, as evaluation does, so the models track;
+3. teleop: jogs the hands back and forth, measuring the loop rate, per-tick compute (median, p99,
+   and per section) and perception's own rate;
+4. autonomy (with ``--policy``, default the shipped checkpoint): starts a run and measures it, when
+   perception is fast enough for the loop to accept the start;
+5. abort latency: Stop posted -> hold command sent, from the loop's own tick log, while a teleop
+   tick may be running ("busy") and with the loop idle between ticks.
+
+``--segmenter sam2 --sam2-model DIR`` / ``--depth dam --dam-model DIR`` measure with those models.
 """
 
 from __future__ import annotations
 
 import random
+import resource
 import tempfile
 import threading
 import time
@@ -18,6 +26,10 @@ import numpy as np
 
 from console.app import AppOptions, ConsoleApp
 from console.control import intents as I
+from console.perception.evaluation import interior_point
+from console.perception.oracle import oracle_masks
+from console.perception.prompts import PromptSet
+from console.robot.state import OBJECTS
 from console.robot.teleop import JogCommand, Pattern
 
 
@@ -46,6 +58,49 @@ def connect_fake_client(port: int, stop: threading.Event) -> threading.Thread:
     return thread
 
 
+def _cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _wait(predicate, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"bench loop: {what} within {timeout:.0f} s")
+        time.sleep(0.05)
+
+
+def prompt_from_truth(app: ConsoleApp) -> None:
+    """Click one interior point of the sock and of the foot on the live camera frame (sim truth)."""
+    state = app.robot.read()
+    ids = state.truth.object_ids if state.truth is not None else None
+    if ids is None:
+        raise RuntimeError("bench loop: the sim camera delivered no frame to prompt on")
+    masks = oracle_masks(ids)
+    prompts = PromptSet(ids.shape)
+    for k, obj in enumerate(OBJECTS):
+        point = interior_point(masks[k])
+        if point is not None:
+            prompts = prompts.add(obj, *point, positive=True)
+    app.set_prompts(None, None, prompts)
+
+
+def _measure(app: ConsoleApp, seconds: float, jog: bool) -> dict:
+    loop = app.loop
+    loop.timer.reset_window()
+    start_ticks, rates = loop.timer.ticks, []
+    t_end, sign = time.monotonic() + seconds, 1.0
+    while time.monotonic() < t_end:
+        if jog:
+            sign = -sign if int(time.monotonic() * 0.5) % 2 else sign
+            loop.post(I.Jog(None, JogCommand("both", np.array([0.0, 0.0, 0.002 * sign])), Pattern.PARALLEL))
+        rates.append(loop.perception.rate_hz())
+        time.sleep(0.05)
+    stats = loop.timer.stats()
+    return {"stats": stats, "ticks": loop.timer.ticks - start_ticks, "perception_hz": float(np.median(rates))}
+
+
 def _stop_latencies(app: ConsoleApp, count: int, busy: bool) -> list[float]:
     loop, latencies = app.loop, []
     rng = random.Random(0)
@@ -67,43 +122,70 @@ def _stop_latencies(app: ConsoleApp, count: int, busy: bool) -> list[float]:
     return latencies
 
 
+def _p(values, q) -> float | None:
+    return round(float(np.percentile(values, q)), 3) if len(values) else None
+
+
 def run(args) -> dict:
     seconds = float(getattr(args, "seconds", 10.0))
+    segmenter = getattr(args, "segmenter", None) or "builtin"
+    options = dict(policy=getattr(args, "policy", None) or "shipped", segmenter=segmenter,
+                   depth=getattr(args, "depth", None) or "sim")
+    if getattr(args, "sam2_model", None):
+        options["sam2_model"] = args.sam2_model
+    if getattr(args, "dam_model", None):
+        options["dam_model"] = args.dam_model
     with tempfile.TemporaryDirectory() as tmp:
-        app = ConsoleApp(AppOptions(port=0, data=tmp, policy=None, environment_map=False))
+        app = ConsoleApp(AppOptions(port=0, data=tmp, environment_map=False, **options))
         app.serve(yield_to_control=True)
         stop = threading.Event()
-        connect_fake_client(app.port, stop)
         try:
-            deadline = time.monotonic() + 30
-            while not app.ui.clients and time.monotonic() < deadline:  # the client registers, its panels
-                time.sleep(0.05)  # are built (a second of heavy work), then the UI renders for it
-            time.sleep(1.0)
-            app.loop.timer.reset_window()  # measure the running console, not its start-up
-            # Jog back and forth for the measurement window.
-            t_end = time.monotonic() + seconds
-            start_ticks = app.loop.timer.ticks
-            sign = 1.0
-            while time.monotonic() < t_end:
-                sign = -sign if int(time.monotonic() * 0.5) % 2 else sign
-                app.loop.post(I.Jog(None, JogCommand("both", np.array([0.0, 0.0, 0.002 * sign])), Pattern.PARALLEL))
-                time.sleep(0.05)
-            stats = app.loop.timer.stats()
-            ticks = app.loop.timer.ticks - start_ticks
+            time.sleep(2.0)  # start-up settles
+            cpu0, t0 = _cpu_s(), time.monotonic()
+            time.sleep(min(seconds, 5.0))
+            idle_cpu = 100.0 * (_cpu_s() - cpu0) / (time.monotonic() - t0)
+            connect_fake_client(app.port, stop)
+            _wait(lambda: app.ui.clients, 60, "the client was not admitted")  # its panels are built
+            _wait(lambda: app.loop.bus.latest().perception.rgb is not None, 30, "no camera frame")
+            prompt_from_truth(app)
+            _wait(lambda: app.loop.bus.latest().perception.frame_index >= 0, 600, "no frame perceived")
+            teleop = _measure(app, seconds, jog=True)
             busy = _stop_latencies(app, 40, busy=True)
             idle = _stop_latencies(app, 40, busy=False)
+            autonomy = None
+            if app.loop.policy is not None:
+                app.loop.post(I.StartAutonomous(None, ticks=int(20 * (seconds + 5))))
+                time.sleep(0.5)
+                started = app.loop.running is not None or app.loop.bus.latest().mode.value == "HOMING"
+                autonomy = _measure(app, seconds, jog=False) if started else None
+                start_message = app.loop.bus.latest().message
+                app.loop.post(I.Stop(None, "bench done"))
         finally:
             stop.set()
             app.close()
-    return {
-        "loop_rate_hz": round(stats.rate_hz, 3),
-        "tick_median_ms": round(stats.tick_median_ms, 3),
-        "tick_p99_ms": round(stats.tick_p99_ms, 3),
-        "period_jitter_ms": round(stats.period_jitter_ms, 3),
-        "overruns": stats.overruns,
-        "ticks_measured": ticks,
-        "abort_latency_p99_ms": round(float(np.percentile(busy, 99)), 3) if busy else None,
-        "abort_latency_median_ms": round(float(np.median(busy)), 3) if busy else None,
-        "abort_latency_idle_p99_ms": round(float(np.percentile(idle, 99)), 3) if idle else None,
-        "sections_median_ms": {k: round(v, 3) for k, v in stats.sections_median_ms.items()},
+    t = teleop["stats"]
+    out = {
+        "segmenter": segmenter, "depth": options["depth"],
+        "loop_rate_hz": round(t.rate_hz, 3),
+        "tick_median_ms": round(t.tick_median_ms, 3),
+        "tick_p99_ms": round(t.tick_p99_ms, 3),
+        "period_jitter_ms": round(t.period_jitter_ms, 3),
+        "overruns": t.overruns,
+        "ticks_measured": teleop["ticks"],
+        "perception_hz": round(teleop["perception_hz"], 2),
+        "abort_latency_p99_ms": _p(busy, 99),
+        "abort_latency_median_ms": _p(busy, 50),
+        "abort_latency_idle_p99_ms": _p(idle, 99),
+        "idle_cpu_percent": round(idle_cpu, 1),
+        "sections_median_ms": {k: round(v, 3) for k, v in t.sections_median_ms.items()},
+        "sections_p99_ms": {k: round(v, 3) for k, v in t.sections_p99_ms.items()},
     }
+    if autonomy is not None:
+        a = autonomy["stats"]
+        out.update({"autonomy_loop_rate_hz": round(a.rate_hz, 3), "autonomy_tick_median_ms": round(a.tick_median_ms, 3),
+                    "autonomy_tick_p99_ms": round(a.tick_p99_ms, 3), "autonomy_overruns": a.overruns,
+                    "autonomy_perception_hz": round(autonomy["perception_hz"], 2),
+                    "autonomy_sections_p99_ms": {k: round(v, 3) for k, v in a.sections_p99_ms.items()}})
+    elif app.loop.policy is not None:
+        out["autonomy_refused"] = start_message
+    return out

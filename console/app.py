@@ -83,7 +83,7 @@ def build_robot(options: AppOptions, model: RobotModel, camera_size: tuple[int, 
     from console.sim.world import DressingWorld
 
     world = DressingWorld(model, SceneCondition(), seed=0)
-    return SimRobot(model, world=world, camera_size=camera_size)
+    return SimRobot(model, world=world, camera_size=camera_size, realtime=True)
 
 
 def build_pipeline(options: AppOptions) -> PerceptionPipeline:
@@ -190,7 +190,8 @@ class ConsoleApp:
             self.camera, self.camera_size = open_external_camera(options)
         self.loop = ControlLoop(self.robot, self.model, self.safety, self.teleop, self.roles, self.recorder,
                                 perception=PerceptionWorker(self.pipeline), policy=policy, camera=self.camera,
-                                image_size=(self.camera_size[1], self.camera_size[0]), config=self.config.loop)
+                                image_size=(self.camera_size[1], self.camera_size[0]), config=self.config.loop,
+                                watched=lambda: self.ui is not None and bool(self.ui.clients))
         self._prompts = PromptSet((self.camera_size[1], self.camera_size[0]))
         self._prompts_lock = threading.Lock()
         self.server = None

@@ -75,11 +75,15 @@ class ControlLoop:
     def __init__(self, robot, model: RobotModel, safety: SafetySupervisor, teleop: TeleopMapper, roles: Roles,
                  recorder: Recorder, perception: PerceptionWorker | None = None, policy: Policy | None = None,
                  camera=None, image_size: tuple[int, int] = (1, 1), config: LoopConfig | None = None,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, watched: Callable[[], bool] | None = None):
         self.robot, self.model, self.safety, self.teleop, self.roles = robot, model, safety, teleop, roles
         self.perception = perception
         self.policy = policy  # the policy the next autonomous run uses (UsePolicy swaps it)
         self.camera = camera  # a console.perception.camera.Camera used instead of the robot's own image
+        # Whether anyone looks (a connected browser); None = always. Nobody looking, no recording and no
+        # run: the camera is not rendered and nothing is segmented, so an idle console costs little.
+        self.watched = watched
+        self._camera_on: bool | None = None
         self.config = config or LoopConfig()
         self.clock = clock
         self.dt = 1.0 / self.config.rate_hz
@@ -242,8 +246,17 @@ class ControlLoop:
             except UserError as err:
                 self.message = str(err)
 
+    def _camera_wanted(self) -> bool:
+        waiting_run = isinstance(self.mode, Homing) and self.mode.then is not None
+        return (self.watched is None or self.watched() or self.recording.active or self.running is not None
+                or waiting_run)
+
     def _perceive(self, state: RobotState) -> None:
-        if self.perception is None:
+        wanted = self._camera_wanted()
+        if wanted != self._camera_on:
+            self._camera_on = wanted
+            self.robot.set_camera_active(wanted)
+        if self.perception is None or not wanted:
             return
         rgb, truth, t = state.rgb, state.truth, state.t
         if self.camera is not None:  # a real camera next to the (sim) robot: no ground truth for it

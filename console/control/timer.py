@@ -26,6 +26,7 @@ class LoopStats:
     period_jitter_ms: float  # std of the start-to-start period
     overruns: int  # ticks whose compute exceeded the period
     sections_median_ms: dict[str, float]
+    sections_p99_ms: dict[str, float]
 
 
 class LoopTimer:
@@ -95,4 +96,5 @@ class LoopTimer:
             period_jitter_ms=float(periods.std() * 1e3) if len(periods) else 0.0,
             overruns=self.overruns,
             sections_median_ms={k: float(np.median(v) * 1e3) for k, v in self._sections.items() if v},
+            sections_p99_ms={k: float(np.percentile(v, 99) * 1e3) for k, v in self._sections.items() if v},
         )

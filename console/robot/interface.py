@@ -24,5 +24,8 @@ class Robot(ABC):
     def hold(self) -> None:
         """Stop where the robot is now: the target becomes the measured position."""
 
+    def set_camera_active(self, active: bool) -> None:  # noqa: B027 - optional hook
+        """Whether anyone uses the camera now; a backend may stop producing images nobody looks at."""
+
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release the transport (sockets, threads)."""

@@ -1,10 +1,16 @@
 """``SimRobot``: the simulated AIREC behind the same Robot interface as the real one (``--robot sim``).
 
-One control thread calls ``read`` / ``command`` / ``hold``; each ``command`` is one 20 Hz tick of the
-joints (and of the dressing scene when one is attached). A camera thread inside renders the latest
-world state at about 20 Hz, so a tick never waits for ray casting; ``read`` returns the latest
-rendered image together with the object ids and depth rendered from the same state. Scene changes
-from the console (other threads) are queued and applied at the next ``read`` or ``command``.
+Two clocks, chosen at construction:
+- ``realtime=True`` (the console): like a real robot's controller, the sim steps its own world at
+  20 Hz in a physics thread toward the latest target; ``command`` only hands the target over, so the
+  console's tick costs what it will cost on the real robot.
+- ``realtime=False`` (evaluation, demos, tests stepping the loop by hand): each ``command`` is one
+  20 Hz tick of the joints and the scene, deterministic.
+
+A camera thread renders the latest world state at about 20 Hz (when someone uses the camera, see
+``set_camera_active``), so a tick never waits for ray casting; ``read`` returns the latest rendered
+image together with the object ids and depth rendered from the same state. Scene changes from the
+console (other threads) are queued and applied at the next physics step.
 """
 
 from __future__ import annotations
@@ -53,11 +59,12 @@ class SimRobot(Robot):
     """Simulated robot; with a ``DressingWorld`` it also carries the foot, the sock and the camera."""
 
     def __init__(self, model, world: DressingWorld | None = None, camera_size: tuple[int, int] = (128, 96),
-                 render: bool = True) -> None:
+                 render: bool = True, realtime: bool = False) -> None:
         self.model = model
         self._world = world
         self._servo = JointServo(model, DT)
-        self._lock = threading.Lock()  # guards the pending ops and the latest frame/image
+        self._lock = threading.Lock()  # guards the pending ops, the target and the latest frame/image
+        self._world_lock = threading.Lock()  # one writer of the world at a time (physics step or reset)
         self._pending: list[tuple[str, object]] = []
         w = check_width(int(camera_size[0]))
         self.camera_size = (w, int(camera_size[1]) if camera_size[1] else image_height(w))
@@ -73,56 +80,95 @@ class SimRobot(Robot):
         self._min_seq = 0  # images rendered from frames before the last reset are stale
         self._stop = threading.Event()
         self._wake = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._camera_active = True
+        self._threads: list[threading.Thread] = []
         self.render_errors = 0
+        self.realtime = realtime
         if world is not None and render:
-            self._thread = threading.Thread(target=self._render_loop, name="sim-camera", daemon=True)
-            self._thread.start()
+            self._threads.append(threading.Thread(target=self._render_loop, name="sim-camera", daemon=True))
+        if realtime:
+            self._threads.append(threading.Thread(target=self._physics_loop, name="sim-physics", daemon=True))
+        for thread in self._threads:
+            thread.start()
 
     # ------------------------------------------------------------------ Robot interface (control thread)
     def read(self) -> RobotState:
-        self._apply_pending()
+        self._apply_pending()  # a reset asked for by the control thread is in effect before it reads
         t = time.monotonic()
         w = self._world
-        if w is None:
-            return RobotState(t, self._q.copy(), self._dq.copy(), self._tau.copy(), np.zeros(2))
-        s = w.last
         with self._lock:
             image = self._image
+            if w is None:
+                return RobotState(t, self._q.copy(), self._dq.copy(), self._tau.copy(), np.zeros(2))
+            s = w.last  # replaced (never mutated) by each step: one consistent state
         rgb, ids, depth = image if image is not None else (None, None, None)
         insert, dress = episode_flags(s.sock)
         truth = SceneTruth(ids, s.sock.phase, float(s.sock.progress), s.sock.failure, insert, dress, depth)
         return RobotState(t, s.q.copy(), s.dq.copy(), s.tau.copy(), s.tactile.copy(), rgb, truth)
 
     def command(self, q_target: np.ndarray) -> np.ndarray:
-        """One tick toward ``q_target`` (clipped to the joint limits); returns the clipped target."""
-        self._apply_pending()
+        """Aim at ``q_target`` (clipped to the joint limits); returns the clipped target.
+
+        Lockstep: one tick of the world now. Realtime: the physics thread steps toward it."""
         target = self._servo.clip_target(q_target)
-        self._target = target
-        if self._world is None:
-            q = self._servo.step(self._q, target)
-            dq = (q - self._q) / DT
-            ddq = (dq - self._dq) / DT
-            self._tau = self.model.inverse_dynamics(q, dq, ddq)
-            self._q, self._dq = q, dq
-        else:
-            s = self._world.step(target)
-            self._q, self._dq, self._tau = s.q, s.dq, s.tau
-            with self._lock:
-                self._frame = self._world.frame()
-                self._frame_seq += 1
-            self._wake.set()
+        with self._lock:
+            self._target = target
+        if not self.realtime:
+            self._apply_pending()
+            self._step_physics(target)
         return target.copy()
 
     def hold(self) -> None:
-        """Target := measured q, and tick once toward it (the robot keeps living while held)."""
-        self.command(self._q.copy())
+        """Target := measured q (lockstep: and tick once toward it; the robot keeps living while held)."""
+        with self._lock:
+            q = self._world.last.q.copy() if self._world is not None else self._q.copy()
+        self.command(q)
+
+    def set_camera_active(self, active: bool) -> None:
+        """Render only while someone uses the camera (a browser, a recording, a run): idle costs nothing."""
+        self._camera_active = bool(active)
+        if active:
+            self._wake.set()
 
     def close(self) -> None:
         self._stop.set()
         self._wake.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
+        for thread in self._threads:
+            thread.join(timeout=2.0)
+        self._threads = []
+
+    def _step_physics(self, target: np.ndarray) -> None:
+        """One 20 Hz tick of the joints (and of the scene) toward ``target``."""
+        if self._world is None:
+            q = self._servo.step(self._q, target)
+            dq = (q - self._q) / DT
+            ddq = (dq - self._dq) / DT
+            tau = self.model.inverse_dynamics(q, dq, ddq)
+            with self._lock:
+                self._q, self._dq, self._tau = q, dq, tau
+            return
+        with self._world_lock:
+            s = self._world.step(target)
+            frame = self._world.frame()
+        with self._lock:
+            self._q, self._dq, self._tau = s.q, s.dq, s.tau
+            self._frame = frame
+            self._frame_seq += 1
+        self._wake.set()
+
+    def _physics_loop(self) -> None:
+        """Realtime: the robot's own controller, on absolute 20 Hz deadlines (no drift, no bursts)."""
+        deadline = time.monotonic()
+        while not self._stop.is_set():
+            self._apply_pending()
+            with self._lock:
+                target = self._target
+            self._step_physics(target)
+            deadline += DT
+            rest = deadline - time.monotonic()
+            if rest < -DT:  # fell behind (a loaded machine): re-anchor rather than catch up in a burst
+                deadline, rest = time.monotonic(), 0.0
+            self._stop.wait(max(0.0, rest))
 
     # ------------------------------------------------------------------ scene control (any thread)
     @property
@@ -175,10 +221,12 @@ class SimRobot(Robot):
                 condition = value
             elif value is not None:
                 seed = value
-        s = w.reset(condition, seed)
-        self._q, self._dq, self._tau, self._target = s.q.copy(), s.dq.copy(), s.tau.copy(), s.q.copy()
+        with self._world_lock:
+            s = w.reset(condition, seed)
+            frame = w.frame()
         with self._lock:
-            self._frame = w.frame()
+            self._q, self._dq, self._tau, self._target = s.q.copy(), s.dq.copy(), s.tau.copy(), s.q.copy()
+            self._frame = frame
             self._frame_seq += 1
             self._min_seq = self._frame_seq
             self._image = None
@@ -194,7 +242,7 @@ class SimRobot(Robot):
             self._wake.clear()
             with self._lock:
                 frame, seq = self._frame, self._frame_seq
-            if frame is None or seq == done_seq:
+            if frame is None or seq == done_seq or not self._camera_active:
                 continue
             t0 = time.monotonic()
             try:

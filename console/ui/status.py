@@ -65,7 +65,7 @@ class StatusStrip:
             f"<span style='color:{colour};font-weight:700;font-size:1.2em'>{snap.mode.value}</span>"
             + (" &nbsp;● REC" if snap.recording.active else ""),
             f"loop {snap.loop.rate_hz:.1f} Hz · tick {snap.loop.tick_median_ms:.1f} ms "
-            f"(p99 {snap.loop.tick_p99_ms:.1f} ms)",
+            f"(p99 {snap.loop.tick_p99_ms:.1f} ms) · perception {snap.perception.rate_hz:.1f} Hz",
             f"safety: {safety}",
             f"control: {who}" + ("" if controlling else " (observing)"),
         ]

@@ -10,6 +10,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from benchmarks.stream import ViewerClient  # noqa: E402
 from console.errors import UserError  # noqa: E402
 from console.perception.prompts import PromptSet  # noqa: E402
 
@@ -28,13 +29,15 @@ def write_video(path, frames=20, size=(160, 120)):
     return path
 
 
-def test_console_runs_perception_on_a_video_camera(console_factory, tmp_path):
+def test_console_runs_perception_on_a_video_camera(console_factory, tmp_path, request):
     from console.perception.tiny import save_tiny_dam
 
     video = write_video(tmp_path / "camera.avi")
     dam = save_tiny_dam(tmp_path / "dam")
     app = console_factory(camera=str(video), depth="dam", dam_model=str(dam), segmenter="builtin")
     assert app.camera_size == (160, 120)
+    viewer = ViewerClient(app.port)  # the console perceives only while someone looks
+    request.addfinalizer(viewer.close)
     deadline = time.monotonic() + 30
     while app.loop.bus.latest() is None or app.loop.bus.latest().perception.rgb is None:
         assert time.monotonic() < deadline

@@ -27,6 +27,7 @@ def test_deadlines_are_absolute_and_stats_measure_compute():
     assert abs(stats.rate_hz - 20.0) < 1e-9
     assert abs(stats.tick_median_ms - 5.0) < 1e-6
     assert abs(stats.sections_median_ms["read"] - 2.0) < 1e-6
+    assert abs(stats.sections_p99_ms["decide"] - 3.0) < 1e-6
     assert stats.overruns == 0
 
 
