@@ -50,6 +50,7 @@ class AppOptions:
     dam_model: str = "depth-anything/Depth-Anything-V2-Small-hf"
     camera: str | None = None
     passcode: str | None = None
+    study_observers: bool = False  # observers may also download the report and read participant details
     config: ConsoleConfig = field(default_factory=ConsoleConfig)
     environment_map: bool = True
     start_loop: bool = True
@@ -165,11 +166,12 @@ class ConsoleApp:
         self.config = options.config
         if not options.environment_map:
             self.config = replace(self.config, ui=replace(self.config.ui, environment_map=False))
+        from console.ui.access import resolve_passcode
+
         passcode = options.passcode or os.environ.get("CONSOLE_PASSCODE")
-        if not is_local(options.host) and not passcode:
-            raise UserError(f"--host {options.host} exposes the robot to the network: set --passcode "
-                            "(or CONSOLE_PASSCODE) so every browser must enter it")
-        self.passcode = passcode  # when set, every browser must enter it (console/ui/access.py)
+        # when set, every browser must enter it (console/ui/access.py); beyond localhost there always is one
+        self.passcode, self.passcode_generated = resolve_passcode(passcode, is_local(options.host))
+        self.study_observers = options.study_observers
         check_port_free(options.host, options.port)
         self.data_root = Path(options.data)
         self.model = RobotModel.load(options.urdf)
@@ -307,6 +309,7 @@ def options_from_args(args) -> AppOptions:
     return AppOptions(host=args.host, port=args.port, urdf=args.urdf, robot=args.robot, data=Path(args.data),
                       policy=args.policy, segmenter=args.segmenter, depth=args.depth, sam2_model=args.sam2_model,
                       dam_model=args.dam_model, camera=args.camera, passcode=args.passcode,
+                      study_observers=bool(getattr(args, "study_observers", False)),
                       config=load_config(args.config))
 
 
@@ -314,6 +317,8 @@ def run_cli(args) -> int:
     app = ConsoleApp(options_from_args(args))
     app.serve(yield_to_control=True)
     print(f"Dressing console on http://{args.host}:{app.port}  ({app.policy_note}; Ctrl-C to quit)", flush=True)
+    if app.passcode_generated:
+        print(f"Passcode (generated for this run, every browser must enter it): {app.passcode}", flush=True)
     try:
         while True:
             time.sleep(1.0)

@@ -48,7 +48,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--sam2-model", default="facebook/sam2.1-hiera-tiny", help="model id or local folder")
     s.add_argument("--dam-model", default="depth-anything/Depth-Anything-V2-Small-hf", help="id or folder")
     s.add_argument("--camera", default=None, help="OpenCV camera: device index, stream URL or video file")
-    s.add_argument("--passcode", default=None, help="required for a non-local --host (or $CONSOLE_PASSCODE)")
+    s.add_argument("--passcode", default=None, help="at least 12 characters (or $CONSOLE_PASSCODE); a non-local "
+                   "--host without one gets a random one, printed with the URL")
+    s.add_argument("--study-observers", action="store_true",
+                   help="observers may also download the report and see participant details (default: controller only)")
     s.add_argument("--config", default=None, help="TOML file overriding console defaults")
 
     # --- demos ------------------------------------------------------------------------------

@@ -23,7 +23,7 @@ from console.control import intents as I
 from console.control.snapshot import Mode, Snapshot
 from console.errors import UserError
 from console.threads import lower_priority
-from console.ui.access import PasscodeGate
+from console.ui.access import AccessGuard
 from console.ui.camera import CameraView, PromptPanel, compose_for
 from console.ui.context import UiContext
 from console.ui.gamepad_bridge import GamepadBridge
@@ -131,9 +131,13 @@ class ConsoleUI:
         self.services = services
         self.image_size = image_size  # (H, W) of the camera
         cfg = services.config.ui
-        self.ctx = UiContext(server, services.loop, services.roles, services)
+        # Admission first: from here on, nothing a browser sends is dispatched before it is admitted.
+        self.access = AccessGuard(server, services.passcode)
+        self.access.install()
+        self.ctx = UiContext(server, services.loop, services.roles, services, admitted=self.access.is_admitted,
+                             access=self.access, study_observers=bool(getattr(services, "study_observers", False)))
         self._configure_theme(cfg.environment_map)
-        self.gate = PasscodeGate(services.passcode) if services.passcode else None
+        self.gate = self.access if self.access.gated else None  # None: everyone is admitted (local console)
         self.clients: dict[int, ClientConsole] = {}
         self._departed: set[int] = set()
         self._clients_lock = threading.Lock()
@@ -170,6 +174,9 @@ class ConsoleUI:
 
     def _admit(self, client: viser.ClientHandle) -> None:
         became = self.ctx.roles.connect(client.client_id)
+        if not self.access.is_admitted(client.client_id):  # it left between the passcode and here
+            self.ctx.roles.disconnect(client.client_id)
+            return
         console = ClientConsole(self, client)  # takes a while: the browser may leave meanwhile
         with self._clients_lock:
             if client.client_id in self._departed:
@@ -177,7 +184,8 @@ class ConsoleUI:
                 return
             self.clients[client.client_id] = console
             self._admitted.notify_all()
-        self.ctx.write_log(f"client {client.client_id} connected ({'controller' if became else 'observer'})")
+        source = f" from {self.access.address(client.client_id)}" if self.gate is not None else ""
+        self.ctx.write_log(f"client {client.client_id} connected{source} ({'controller' if became else 'observer'})")
 
     def wait_console(self, client_id: int, timeout: float) -> ClientConsole | None:
         """The client's console once it is fully built and admitted (None after ``timeout`` s)."""
@@ -186,8 +194,8 @@ class ConsoleUI:
             return self.clients.get(client_id)
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
-        if self.gate is not None:
-            self.gate.forget(client.client_id)
+        if not self.access.forget(client.client_id):
+            return  # never admitted: counted by the access guard (System panel), not logged line by line
         with self._clients_lock:
             if self.clients.pop(client.client_id, None) is None and client.client_id in self.ctx.roles:
                 self._departed.add(client.client_id)  # admitted, its console still being built

@@ -36,6 +36,9 @@ class SystemPanel:
         sections = " · ".join(f"{k} {v:.2f} ms" for k, v in snap.loop.sections_median_ms.items())
         stats = (f"ticks {snap.loop.ticks} · overruns {snap.loop.overruns} · jitter "
                  f"{snap.loop.period_jitter_ms:.2f} ms  \n{sections}")
+        access = self.ctx.access.summary() if self.ctx.access is not None else ""
+        if access:  # connections that never entered the passcode: one counted line, never one per event
+            stats += f"  \n{access}"
         log = "```\n" + "\n".join(list(self.ctx.log)[-12:]) + "\n```" if self.ctx.log else ""
         if (stats, log) != self._text:
             self._text = (stats, log)

@@ -143,7 +143,7 @@ class TrialsPanel:
         self.finish.on_click(lambda e: self._guard(e, lambda: self.finish_teleop(e.client_id)))
         self.abandon.on_click(lambda e: self._guard(e, self.abandon_trial))
         self.o_confirm.on_click(lambda e: self._guard(e, self.confirm))
-        self.download.on_click(lambda e: self.send_report())
+        self.download.on_click(lambda e: self.send_report(e.client_id))
         self.marks.on_click(lambda e: self._guard(e, lambda: self.mark(e.client_id, MARK_PHASES[self.marks.value])))
         g.add_command("Mark next phase", hotkey=MARK_KEY, description="the next dressing phase began now "
                       "(real-robot trials)").on_trigger(lambda e: self._guard(e, lambda: self.mark(e.client_id)))
@@ -240,7 +240,18 @@ class TrialsPanel:
         result = "dressed" if trial.outcome.dress_success else f"not dressed ({trial.outcome.failure_mode})"
         self.ctx.notify(self.client, f"Trial {trial.trial_id} logged", result, "green")
 
-    def send_report(self) -> None:
+    def send_report(self, client_id: int | None) -> None:
+        """The report is the controller's (or everyone's with --study-observers), one build per 20 s."""
+        if not self.ctx.may_read_study(client_id):
+            self.ctx.notify(self.client, "Not allowed", "the report is the controller's: request control first", "red")
+            return
+        with self.ctx.report_limit.slot() as wait:
+            if wait:
+                self.ctx.notify(self.client, "Not yet", f"a report was just built: try again in {wait:.0f} s", "red")
+                return
+            self._send_report()
+
+    def _send_report(self) -> None:
         """Build the report of the whole study log into a temporary folder and send it as one zip."""
         from console.trials.report import build_report
 
@@ -267,6 +278,8 @@ class TrialsPanel:
 
     def set_role(self, controlling: bool) -> None:
         self._controlling = controlling
+        self.download.disabled = not (controlling or self.ctx.study_observers)
+        self._version = -1  # redraw: participant details are the controller's (or --study-observers)
         for w in self._writers:
             w.disabled = not controlling
         self.marks.visible = controlling  # viser cannot disable a button group
@@ -288,6 +301,8 @@ class TrialsPanel:
         self._setting = True
         try:
             ids = [p.participant_id for p in store.participants()] if store else []
+            if not (self._controlling or self.ctx.study_observers):  # an observer sees only who is on now
+                ids = [study.participant.participant_id] if study.participant else []
             self._set_options(self.participant, [NONE, *ids],
                               study.participant.participant_id if study.participant else NONE)
             sessions = [f"#{s.session_id} {s.date} {s.operator}" + (f" @{s.site}" if s.site else "")
@@ -329,7 +344,8 @@ class TrialsPanel:
                 w.value = "" if v is None else f"{v:.1f}"
         elif pending is None:
             self._form_for = None
-        self.summary.content = study.summary()
+        self.summary.content = (study.summary() if self._controlling or self.ctx.study_observers
+                                else "_participant details are the controller's_")
 
     @staticmethod
     def _set_options(dropdown, options: list[str], value: str) -> None:

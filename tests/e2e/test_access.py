@@ -13,7 +13,7 @@ PASSCODE_INPUT = ("xpath=//label[normalize-space()='Passcode']/ancestor::div"
 
 
 def test_passcode_gate(console_factory, open_page):
-    app = console_factory(passcode="blue-sock-7")
+    app = console_factory(passcode="blue-sock-seven")
     page = open_page(app, wait_button="Enter")
     assert page.get_by_role("button", name="STOP").count() == 0, "nothing is shown before the passcode"
     assert app.ui.clients == {} and app.roles.controller is None
@@ -26,7 +26,7 @@ def test_passcode_gate(console_factory, open_page):
             field.fill(text)
             page.get_by_role("button", name="Enter").click()
             try:
-                wait_for(lambda: gate._failures.get(page.client_id, 0) >= failures, timeout=5)
+                wait_for(lambda: gate.failures(page.client_id) >= failures, timeout=5)
                 return
             except AssertionError:
                 continue
@@ -37,13 +37,16 @@ def test_passcode_gate(console_factory, open_page):
     submit("green-sock", 2)
     submit("blue-sock", 3)
     page.get_by_text("locked for 5 s").first.wait_for()
-    field.fill("blue-sock-7")
+    field.fill("blue-sock-seven")
     page.get_by_role("button", name="Enter").click()
     page.get_by_text("too many wrong passcodes").first.wait_for()
     assert app.ui.clients == {}, "the right passcode is refused while locked out"
 
-    app.ui.gate.forget(page.client_id)  # as after the lockout expires (tested with a clock in unit tests)
-    field.fill("blue-sock-7")
+    real_clock = gate.gate.clock
+    gate.gate.clock = lambda: real_clock() + 60.0  # as after the lockout expired (unit tests use a clock)
+    field.fill("blue-sock-seven")
     page.get_by_role("button", name="Enter").click()
     page.get_by_role("button", name="STOP", exact=True).wait_for()
     wait_for(lambda: app.roles.controller == page.client_id)
+    print(f"\nbefore the passcode the browser sent (dropped): {dict(gate.dropped_types)}")
+    assert gate.counts["closed_noisy"] == 0, f"a real browser at the prompt is never cut off: {gate.dropped_types}"

@@ -49,9 +49,12 @@ def test_busy_port(tmp_path):
         assert_one_line_error(run("serve", "--port", str(port), "--data", str(tmp_path)), f"port {port}")
 
 
-def test_remote_bind_needs_a_passcode(tmp_path, monkeypatch):
+def test_a_short_passcode_is_refused(tmp_path, monkeypatch):
     monkeypatch.delenv("CONSOLE_PASSCODE", raising=False)
-    assert_one_line_error(run("serve", "--host", "0.0.0.0", "--data", str(tmp_path)), "--passcode")
+    assert_one_line_error(run("serve", "--passcode", "blue-sock-7", "--data", str(tmp_path)),
+                          "at least 12 characters")
+    monkeypatch.setenv("CONSOLE_PASSCODE", "short")
+    assert_one_line_error(run("serve", "--host", "0.0.0.0", "--data", str(tmp_path)), "at least 12 characters")
 
 
 @pytest.mark.parametrize("args, words", [
