@@ -105,14 +105,14 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("what", choices=BENCHES)
     b.add_argument("--json", action="store_true")
     b.add_argument("--seconds", type=float, default=10.0, help="how long to measure (loop, stream)")
-    return p
-
-
     b.add_argument("--segmenter", choices=["builtin", "sam2", "oracle"], help="loop: the segmenter to run")
     b.add_argument("--sam2-model", help="loop: SAM2 hub id or local folder")
     b.add_argument("--depth", choices=["sim", "dam"], help="loop: the depth backend")
     b.add_argument("--dam-model", help="loop: Depth Anything hub id or local folder")
     b.add_argument("--policy", help="loop: checkpoint to run autonomously (default: shipped)")
+    return p
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:

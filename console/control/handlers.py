@@ -15,6 +15,7 @@ from console.control.modes import Autonomy, Homing, Teleop
 from console.control.modes.autonomy import AutonomyLimits
 from console.control.snapshot import Mode
 from console.errors import UserError
+from console.perception.prompts import PromptSet
 from console.robot.state import OBJECTS, Phase, RobotState
 
 if TYPE_CHECKING:
@@ -64,28 +65,36 @@ def set_prompts(loop: ControlLoop, intent: I.SetPrompts, state: RobotState) -> N
 
 
 def start_recording(loop: ControlLoop, intent: I.StartRecording, state: RobotState) -> None:
-    kind = intent.meta.get("kind", "demo")
     source = "policy" if loop.running is not None else "teleop"
-    loop.start_recording(intent.meta, kind, source, intent.auto_stop_ticks)
+    loop.start_recording(intent.context, source, intent.auto_stop_ticks)
 
 
 def stop_recording(loop: ControlLoop, intent: I.StopRecording, state: RobotState) -> None:
     loop.finish_recording(discard=intent.discard)
 
 
-def start_autonomous(loop: ControlLoop, intent: I.StartAutonomous, state: RobotState) -> None:
+def start_refusal(loop: ControlLoop, prompts: PromptSet | None) -> str | None:
+    """Why an autonomous run may not start now, None when it may. Only reads: the UI asks it too,
+    before it writes a trial row (``ControlLoop.start_refusal``)."""
     if why := loop.motion_refused():
-        raise UserError(f"cannot start: {why}")
+        return why
+    if loop.running is not None:
+        return "an autonomous run is in progress"
     if loop.policy is None:
-        raise UserError("cannot start: no policy checkpoint is loaded")
-    missing = list(loop.prompts.missing()) if loop.prompts is not None else list(OBJECTS)
+        return "no policy checkpoint is loaded: load one in the Run panel"
+    missing = list(prompts.missing()) if prompts is not None else list(OBJECTS)
     if missing:
-        raise UserError(f"cannot start: click the {' and the '.join(missing)} on the camera image first")
+        return f"click the {' and the '.join(missing)} on the camera image first"
     need = loop.safety.config.min_perception_hz
     rate = loop.perception.rate_hz() if loop.perception is not None else 0.0
     if rate < need:
-        raise UserError(f"cannot start: perception runs at {rate:.1f} Hz, the policy needs {need:.0f} Hz "
-                        f"(a faster segmenter or a GPU)")
+        return f"perception runs at {rate:.1f} Hz, the policy needs {need:.0f} Hz (a faster segmenter or a GPU)"
+    return None
+
+
+def start_autonomous(loop: ControlLoop, intent: I.StartAutonomous, state: RobotState) -> None:
+    if why := start_refusal(loop, loop.prompts):
+        raise UserError(f"cannot start: {why}")
     if loop.safety.start_pose_error(state.q, loop.home) is not None:
         go_to_pose(loop, I.GoHome(intent.client_id), state, then=intent)
         loop.message = "moving to dressing_home first"
@@ -95,7 +104,7 @@ def start_autonomous(loop: ControlLoop, intent: I.StartAutonomous, state: RobotS
     loop.switch(run)
     loop.message = "autonomous run started"
     if intent.trial is not None and not loop.recording.active:
-        loop.start_recording(intent.trial, "trial", "policy", auto_stop_ticks=0)
+        loop.start_recording(intent.trial, "policy", auto_stop_ticks=0)
 
 
 def use_policy(loop: ControlLoop, intent: I.UsePolicy, state: RobotState) -> None:

@@ -12,7 +12,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from console.perception.prompts import PromptSet
+from console.policy.runner import Policy
 from console.robot.teleop import JogCommand, Pattern
+from console.trials.study import TrialContext
 
 
 @dataclass(frozen=True)
@@ -77,10 +79,22 @@ class SetPrompts:
 
 
 @dataclass(frozen=True)
+class DemoContext:
+    """What the operator says about a demonstration (stored with its episode)."""
+
+    foot_angle_deg: float | None = None
+    motion_pattern: str = "parallel"
+    operator: str = ""
+    notes: str = ""
+
+
+@dataclass(frozen=True)
 class StartRecording:
+    """Record a demo, or a teleoperated study trial when ``context`` is a ``TrialContext``."""
+
     client_id: int | None
-    meta: dict = field(default_factory=dict)  # foot angle, motion pattern, operator, notes
-    auto_stop_ticks: int = 210
+    context: DemoContext | TrialContext = field(default_factory=DemoContext)
+    auto_stop_ticks: int = 210  # 0: until stopped
 
 
 @dataclass(frozen=True)
@@ -97,7 +111,7 @@ class StartAutonomous:
 
     client_id: int | None
     ticks: int = 300
-    trial: dict | None = None  # trial context: participant, method, background...; recorded with it
+    trial: TrialContext | None = None  # a study trial: recorded with it and logged
 
 
 @dataclass(frozen=True)
@@ -112,7 +126,7 @@ class UsePolicy:
     """Swap the policy the next autonomous run uses (loaded by the app, off the control thread)."""
 
     client_id: int | None
-    runner: object | None  # a console.policy.runner.PolicyRunner, or None to unload
+    runner: Policy | None  # a console.policy.runner.PolicyRunner, or None to unload
 
 
 @dataclass(frozen=True)

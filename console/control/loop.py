@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from console.control import intents as I
-from console.control.handlers import HANDLERS
+from console.control.handlers import HANDLERS, start_refusal
 from console.control.modes import Autonomy, ControlMode, Hold, Homing, TickInput
 from console.control.outcome import EndReason, RunEnd, SafetyRule, Trip, Tripped
 from console.control.publish import build_snapshot
@@ -39,6 +39,7 @@ from console.policy.runner import Policy
 from console.robot.model import RobotModel
 from console.robot.state import Phase, RobotState
 from console.robot.teleop import TeleopMapper
+from console.trials.study import TrialContext
 
 
 @dataclass(frozen=True)
@@ -328,6 +329,10 @@ class ControlLoop:
         if during_run and self.running is not None:
             raise UserError("autonomous run in progress")
 
+    def start_refusal(self, prompts: PromptSet | None = None) -> str | None:
+        """Why an autonomous run may not start now (None: it may); any thread may ask, the loop decides."""
+        return start_refusal(self, prompts if prompts is not None else self.prompts)
+
     def motion_refused(self) -> str | None:
         if self.estop:
             return "E-STOP is latched"
@@ -358,10 +363,10 @@ class ControlLoop:
         self.hold(f"safety trip: {trip}", RunEnd(EndReason.FAULT, trip=trip))
         self.q_target = None  # this tick's (or the next tick's) command holds at the measured angles
 
-    def start_recording(self, context: dict, kind: str, source: str, auto_stop_ticks: int) -> None:
+    def start_recording(self, context: I.DemoContext | TrialContext, source: str, auto_stop_ticks: int) -> None:
         self.marked_phase = Phase.APPROACH  # marks from the last run must not label this one
         prompts = self.prompts.to_json() if self.prompts is not None else {}
-        path = self.recording.start(context, kind, source, prompts, auto_stop_ticks)
+        path = self.recording.start(context, source, prompts, auto_stop_ticks)
         self.message = f"recording {path.name}"
 
     def finish_recording(self, discard: bool = False, end: RunEnd | None = None) -> None:

@@ -11,14 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
+from console.control.intents import DemoContext
 from console.control.outcome import RunEnd, Trip
 from console.control.recorder import Recorder, RecordingResult
 from console.data.frame import EpisodeFrame, EpisodeMeta
-from console.errors import UserError
 from console.perception.worker import PerceivedFrame
 from console.robot.state import OBJECTS, RobotState, SceneTruth
-
-KINDS = ("demo", "trial")
+from console.trials.study import TrialContext
 
 
 class RecordingSession:
@@ -36,17 +35,18 @@ class RecordingSession:
     def active(self) -> bool:
         return self.recorder.active
 
-    def start(self, context: dict, kind: str, source: str, prompts: dict, auto_stop_ticks: int) -> Path:
+    def start(self, context: DemoContext | TrialContext, source: str, prompts: dict, auto_stop_ticks: int) -> Path:
         """Open an episode: demos under ``demos/``, trials under ``trials/<participant>/``."""
-        if kind not in KINDS:
-            raise UserError(f"unknown recording kind {kind!r}")
-        fields = {k: v for k, v in context.items() if k in EpisodeMeta.__dataclass_fields__ and k != "kind"}
-        meta = EpisodeMeta(kind=kind, joint_names=self.joint_names, **fields)
-        meta.source, meta.prompts = source, prompts
-        folder = "demos"
-        if kind == "trial":
-            folder = f"trials/{context.get('participant', 'adhoc')}"
-            meta.outcome = {"trial": {k: v for k, v in context.items() if k not in fields and k != "kind"}}
+        if isinstance(context, TrialContext):
+            meta = EpisodeMeta(kind="trial", joint_names=self.joint_names, foot_length_cm=context.foot_length_cm,
+                               background=context.background, source=source, prompts=prompts,
+                               outcome={"trial": context.to_json()})
+            folder = f"trials/{context.participant}"
+        else:
+            meta = EpisodeMeta(kind="demo", joint_names=self.joint_names, foot_angle_deg=context.foot_angle_deg,
+                               motion_pattern=context.motion_pattern, operator=context.operator,
+                               notes=context.notes, source=source, prompts=prompts)
+            folder = "demos"
         path = self.recorder.start(meta, auto_stop_ticks, folder=folder)
         self.trip, self.error = None, None
         return path

@@ -32,6 +32,7 @@ from console.sim.world import DressingWorld, SceneFrame, render_frame, sock_shap
 from console.threads import lower_priority
 
 RENDER_PERIOD_S = 0.05
+MAX_CATCH_UP_STEPS = 5  # realtime physics catches up at most 250 ms of missed steps
 
 
 @dataclass(frozen=True)
@@ -157,18 +158,24 @@ class SimRobot(Robot):
         self._wake.set()
 
     def _physics_loop(self) -> None:
-        """Realtime: the robot's own controller, on absolute 20 Hz deadlines (no drift, no bursts)."""
-        deadline = time.monotonic()
+        """Realtime: the robot's own controller, on absolute 20 Hz deadlines.
+
+        A starved thread (a loaded machine) catches up on the steps it missed, up to
+        ``MAX_CATCH_UP_STEPS``, so the simulated joints keep real time as a real robot's would and the
+        console's targets never run away from the measured angles; beyond that it drops the backlog."""
+        due = time.monotonic()
         while not self._stop.is_set():
-            self._apply_pending()
-            with self._lock:
-                target = self._target
-            self._step_physics(target)
-            deadline += DT
-            rest = deadline - time.monotonic()
-            if rest < -DT:  # fell behind (a loaded machine): re-anchor rather than catch up in a burst
-                deadline, rest = time.monotonic(), 0.0
-            self._stop.wait(max(0.0, rest))
+            steps = 0
+            while due <= time.monotonic() and steps < MAX_CATCH_UP_STEPS:
+                self._apply_pending()
+                with self._lock:
+                    target = self._target
+                self._step_physics(target)
+                due += DT
+                steps += 1
+            if due <= time.monotonic():
+                due = time.monotonic() + DT
+            self._stop.wait(max(0.0, due - time.monotonic()))
 
     # ------------------------------------------------------------------ scene control (any thread)
     @property

@@ -19,7 +19,7 @@ Trials layer: no viser, nothing from ``ui/`` or ``control/``; tested without a b
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Protocol
 
@@ -65,12 +65,31 @@ class PolicyIdentity:
 
 
 @dataclass(frozen=True)
+class TrialContext:
+    """Which trial of which participant a run or recording is (recorded with its episode)."""
+
+    participant: str
+    session_id: int
+    method: str  # "ours", "ACT", "teleop", ...
+    variant: str
+    background: str  # "known" or an unknown background's name
+    trial_index: int  # 1-based within its condition
+    foot_length_cm: float
+    checkpoint: str = ""  # the file name of the policy the loop runs (empty for teleop)
+    checkpoint_sha256: str = ""  # its content hash
+    trial_id: int | None = None  # the store's row, once begun
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
 class RunningTrial:
     """A trial begun in the store whose run (and recording) has not come back yet."""
 
     trial_id: int
     slot: ScheduledTrial
-    context: dict  # what was passed to StartAutonomous.trial / StartRecording.meta
+    context: TrialContext  # what was passed to StartAutonomous.trial / StartRecording.context
 
 
 @dataclass(frozen=True)
@@ -216,7 +235,7 @@ class StudyContext:
 
     # ---- running trials ---------------------------------------------------------------------------
 
-    def trial_context(self) -> dict | None:
+    def trial_context(self) -> TrialContext | None:
         """What the next scheduled trial is, as the episode's trial metadata; None when none is due."""
         with self.lock:
             if self.participant is None or self.session is None or self.schedule is None:
@@ -224,10 +243,9 @@ class StudyContext:
             slot = self.schedule.current
             if slot is None:
                 return None
-            return {"participant": self.participant.participant_id, "session_id": self.session.session_id,
-                    "method": slot.method, "variant": slot.variant, "background": slot.background,
-                    "trial_index": slot.trial_index, "foot_length_cm": self.participant.foot_length_cm,
-                    "checkpoint": "", "checkpoint_sha256": ""}
+            return TrialContext(participant=self.participant.participant_id, session_id=self.session.session_id,
+                                method=slot.method, variant=slot.variant, background=slot.background,
+                                trial_index=slot.trial_index, foot_length_cm=self.participant.foot_length_cm)
 
     def check_begin(self) -> ScheduledTrial:
         """The slot ``begin_trial`` would open now; a UserError says why none may begin. Writes nothing."""
@@ -246,8 +264,8 @@ class StudyContext:
                 raise UserError(f"participant {self.participant.participant_id} has finished the schedule")
             return slot
 
-    def begin_trial(self, policy: PolicyIdentity | None = None) -> dict:
-        """Open the next scheduled trial in the store; returns the dict for StartAutonomous.trial.
+    def begin_trial(self, policy: PolicyIdentity | None = None) -> TrialContext:
+        """Open the next scheduled trial in the store; returns the context for StartAutonomous.trial.
 
         ``policy``: the checkpoint the loop runs (teleop trials log none). The schedule advances only
         when the outcome is confirmed, so an abandoned trial is run again."""
@@ -256,18 +274,16 @@ class StudyContext:
             store = self._need_store()
             slot = self.check_begin()
             context = self.trial_context()
-            teleop = slot.method == "teleop"
-            context["checkpoint"] = "" if teleop else policy.name
-            context["checkpoint_sha256"] = "" if teleop else policy.sha256
-            trial = store.begin_trial(context["participant"], context["session_id"], slot.method,
+            if slot.method != "teleop":
+                context = replace(context, checkpoint=policy.name, checkpoint_sha256=policy.sha256)
+            trial = store.begin_trial(context.participant, context.session_id, slot.method,
                                       slot.background, slot.trial_index, variant=slot.variant,
-                                      checkpoint=context["checkpoint"],
-                                      checkpoint_sha256=context["checkpoint_sha256"])
-            context["trial_id"] = trial.trial_id
-            self.running = RunningTrial(trial.trial_id, slot, dict(context))
+                                      checkpoint=context.checkpoint, checkpoint_sha256=context.checkpoint_sha256)
+            context = replace(context, trial_id=trial.trial_id)
+            self.running = RunningTrial(trial.trial_id, slot, context)
             self.marks = []
             self._changed()
-            return dict(context)
+            return context
 
     def withdraw_trial(self, trial_id: int) -> None:
         """Undo ``begin_trial`` for a start the loop refused at once: its open row is deleted, nothing stays."""

@@ -221,7 +221,7 @@ class GamepadBridge:
         if snap is not None and snap.recording.active:
             self.ctx.post(self.client, I.StopRecording(client_id))
         else:
-            self.ctx.post(self.client, I.StartRecording(client_id, meta={"motion_pattern": self.teleop.pattern.value}))
+            self.ctx.post(self.client, I.StartRecording(client_id, I.DemoContext(motion_pattern=self.teleop.pattern.value)))
 
     def _show(self, text: str) -> None:
         if text != self._text:

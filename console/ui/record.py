@@ -164,10 +164,10 @@ class RecordPanel:
 
     # ---- recording ------------------------------------------------------------------------------
 
-    def meta(self) -> dict:
-        """The EpisodeMeta fields this panel sets (StartRecording.meta)."""
-        return {"foot_angle_deg": float(self.angle.value), "motion_pattern": str(self.pattern.value),
-                "operator": self.operator.value.strip(), "notes": self.notes.value.strip()}
+    def meta(self) -> I.DemoContext:
+        """What this panel says about the demo (StartRecording.context)."""
+        return I.DemoContext(foot_angle_deg=float(self.angle.value), motion_pattern=str(self.pattern.value),
+                             operator=self.operator.value.strip(), notes=self.notes.value.strip())
 
     def start_recording(self, client_id: int | None) -> bool:
         ticks = int(self.auto_stop.value)

@@ -6,9 +6,9 @@ Both the Run panel ("Start autonomous dressing") and the Trials panel ("Start tr
 1. the role: only the controller starts anything (an observer's press writes nothing anywhere);
 2. the study state (``StudyContext.check_begin``): a participant, a session, no trial running or
    waiting for its outcome, a slot left in the schedule;
-3. what the loop would refuse: E-STOP, a latched fault, a run in progress, a recording in progress
-   (a trial records its own), no policy loaded, a prompt missing, perception slower than the policy
-   needs.
+3. what the loop would refuse (it says so itself: ``ControlLoop.start_refusal``): E-STOP, a latched
+   fault, a run in progress, no policy loaded, a prompt missing, perception slower than the policy
+   needs; and a recording in progress (a trial records its own).
 
 Only then is the trial opened in the study log (with the checkpoint the loop runs: its name and
 content hash) and the start posted. If the loop refuses the post itself (control moved in between),
@@ -48,31 +48,12 @@ def policy_identity(policy) -> PolicyIdentity:
     return PolicyIdentity(str(policy.name), getattr(policy, "sha256", ""))
 
 
-def _refuse_motion(ctx: UiContext) -> None:
-    snap = ctx.latest()
-    if snap is None:
-        raise UserError("the control loop has not started yet")
-    if snap.safety.estop:
-        raise UserError("cannot start: E-STOP is latched")
-    if snap.safety.fault is not None:
-        raise UserError(f"cannot start: safety fault: {snap.safety.fault} (acknowledge it first)")
-    if snap.autonomy.active:
-        raise UserError("cannot start: an autonomous run is in progress")
-
-
 def _refuse_autonomous(ctx: UiContext) -> PolicyIdentity:
-    """What the loop checks before an autonomous run, checked here first; the policy it would run."""
-    _refuse_motion(ctx)
+    """Ask the loop first whether it would start (with the prompts the UI has given, perhaps still
+    queued); the policy it would run."""
     policy = ctx.loop.policy
-    if policy is None:
-        raise UserError("no policy checkpoint is loaded: load one before an autonomous run")
-    missing = list(ctx.services.current_prompts().missing())
-    if missing:
-        raise UserError(f"click the {' and the '.join(missing)} on the camera image first")
-    rate, need = ctx.latest().perception.rate_hz, ctx.services.config.safety.min_perception_hz
-    if rate < need:
-        raise UserError(f"cannot start: perception runs at {rate:.1f} Hz, the policy needs {need:.0f} Hz "
-                        "(a faster segmenter or a GPU)")
+    if why := ctx.loop.start_refusal(ctx.services.current_prompts()):
+        raise UserError(f"cannot start: {why}")
     return policy_identity(policy)
 
 
@@ -94,7 +75,7 @@ def start_run(ctx: UiContext, client: viser.ClientHandle | None, client_id: int 
             raise UserError("a recording is running: stop it before starting a trial")
         if slot is not None and slot.method == "teleop":
             trial = study.begin_trial(None)
-            intent: I.Intent = I.StartRecording(client_id, {"kind": "trial", **trial}, auto_stop_ticks=0)
+            intent: I.Intent = I.StartRecording(client_id, trial, auto_stop_ticks=0)
         else:
             policy = _refuse_autonomous(ctx)
             trial = study.begin_trial(policy) if slot is not None else None
@@ -104,10 +85,10 @@ def start_run(ctx: UiContext, client: viser.ClientHandle | None, client_id: int 
         posted = ctx.loop.post(intent)
         if not posted.ok:
             if trial is not None:
-                study.withdraw_trial(trial["trial_id"])
+                study.withdraw_trial(trial.trial_id)
             raise UserError(posted.reason)
     ctx.server.flush()
-    return trial["trial_id"] if trial is not None else None
+    return trial.trial_id if trial is not None else None
 
 
 def use_policy(ctx: UiContext, client_id: int | None, runner) -> None:

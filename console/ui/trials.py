@@ -320,11 +320,11 @@ class TrialsPanel:
         elif pending is not None:
             self.next.content = f"**confirm the outcome** of trial {pending.trial_id} below"
         elif nxt is not None:
-            name = f"{nxt['method']}:{nxt['variant']}" if nxt["variant"] else nxt["method"]
-            self.next.content = f"**next:** {name} / {nxt['background']} #{nxt['trial_index']}"
+            name = f"{nxt.method}:{nxt.variant}" if nxt.variant else nxt.method
+            self.next.content = f"**next:** {name} / {nxt.background} #{nxt.trial_index}"
         else:
             self.next.content = f"_{self._why_no_trial()}_"
-        teleop = (running.slot.method if running else nxt["method"] if nxt else "") == "teleop"
+        teleop = (running.slot.method if running else nxt.method if nxt else "") == "teleop"
         self.run.label = "Start teleop trial" if teleop else "Start autonomous trial"
         self.run.visible = running is None and pending is None
         self.finish.visible = running is not None and running.slot.method == "teleop"

@@ -35,10 +35,11 @@ def tiny_checkpoint(tmp_path_factory):
 def test_start_then_abort_holds_within_one_tick(console_factory, open_page, tiny_checkpoint):
     # A 3-epoch model wanders, and a software-rendering browser on 2 cores starves the sim camera and the
     # loop: a wide workspace and lenient camera and overrun watchdogs keep the supervisor from ending the
-    # run before the abort, and no perception rate is required to start it, as in console_factory
+    # run before the abort (a target the wandering model pushes ahead of the starved sim joints included),
+    # and no perception rate is required to start it, as in console_factory
     # (the rules have their own tests in tests/integration/test_safety_rules.py and test_slow_perception.py).
     config = ConsoleConfig(safety=SafetyConfig(workspace_min=(-1.0, -1.0, 0.0), workspace_max=(2.0, 1.0, 2.0),
-                                               stale_perception_ms=2000.0, overrun_ticks=10.0,
+                                               stale_perception_ms=2000.0, overrun_ticks=10.0, max_target_jump_rad=1.5,
                                                min_perception_hz=0.0))
     app = console_factory(policy=str(tiny_checkpoint), config=config)
     page = open_page(app)
@@ -53,7 +54,7 @@ def test_start_then_abort_holds_within_one_tick(console_factory, open_page, tiny
     page.get_by_role("button", name="Start autonomous dressing").click()
     wait_for(lambda: app.loop.bus.latest().autonomy.tick >= 10, timeout=30,
              message=lambda: f"mode {app.loop.bus.latest().mode}, {app.loop.bus.latest().message}")
-    assert app.loop.bus.latest().mode.value == "AUTONOMOUS"
+    assert app.loop.bus.latest().mode.value == "AUTONOMOUS", app.loop.bus.latest().message
 
     page.get_by_role("button", name="Abort").click()
     stop = wait_for(lambda: next((r for r in reversed(app.loop.tick_log) if r.event == "Stop"), None))

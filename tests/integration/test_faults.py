@@ -41,7 +41,7 @@ def test_disk_full_while_recording_stops_the_recording_and_holds(make_loop, tmp_
         loop = make_loop()
         loop.recorder.data_root = disk
         loop.step()
-        loop.post(I.StartRecording(None, meta={"operator": "test"}, auto_stop_ticks=0))
+        loop.post(I.StartRecording(None, I.DemoContext(operator="test"), auto_stop_ticks=0))
         for _ in range(2000):
             jog(loop, (0.0, 0.0, 0.002 if (loop.tick // 40) % 2 else -0.002))
             snap = loop.step()
@@ -162,7 +162,7 @@ CRASHING_CONSOLE = textwrap.dedent("""
     app = ConsoleApp(AppOptions(port=0, data=sys.argv[1], policy=None, environment_map=False))
     app.serve()
     for k in range(2):  # two complete demos
-        app.loop.post(I.StartRecording(None, meta={"notes": f"demo {k}"}, auto_stop_ticks=15))
+        app.loop.post(I.StartRecording(None, I.DemoContext(notes=f"demo {k}"), auto_stop_ticks=15))
         while not app.loop.bus.latest().recording.active:
             time.sleep(0.01)
         while app.loop.bus.latest().recording.active:
@@ -171,7 +171,7 @@ CRASHING_CONSOLE = textwrap.dedent("""
         while app.loop.bus.latest().recording.last_saved is None or len(app.loop.bus.latest().recording.last_saved) == 0:
             time.sleep(0.01)
         time.sleep(0.3)
-    app.loop.post(I.StartRecording(None, meta={"notes": "interrupted"}, auto_stop_ticks=0))
+    app.loop.post(I.StartRecording(None, I.DemoContext(notes="interrupted"), auto_stop_ticks=0))
     while app.loop.bus.latest().recording.ticks < 20:
         time.sleep(0.02)
     print("RECORDING", flush=True)

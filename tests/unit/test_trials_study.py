@@ -6,6 +6,8 @@ EpisodeWriter and the metadata the loop wrote (the trial context, the judge's ve
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -49,24 +51,23 @@ def enrol(study, pid="P01", length=24.5):
 
 
 def trial_result(study, tmp_path, context, phases, tactile, outcome):
-    folder = tmp_path / "trials" / context["participant"]
+    folder = tmp_path / "trials" / context.participant
     folder.mkdir(parents=True, exist_ok=True)
-    trial_keys = {k: v for k, v in context.items() if k not in ("foot_length_cm", "background")}
-    path, meta = write_episode(folder / f"trial_{context['trial_id']}.h5", "trial", phases, tactile,
-                               {"trial": trial_keys, **outcome}, foot_length_cm=context["foot_length_cm"],
-                               background=context["background"], source="policy")
+    path, meta = write_episode(folder / f"trial_{context.trial_id}.h5", "trial", phases, tactile,
+                               {"trial": context.to_json(), **outcome}, foot_length_cm=context.foot_length_cm,
+                               background=context.background, source="policy")
     return RecordingResult(path, len(phases), None, meta)
 
 
 def test_a_trial_runs_from_schedule_to_confirmed_outcome(study, tmp_path):
     enrol(study)
     ctx = study.trial_context()
-    assert ctx["participant"] == "P01" and ctx["trial_index"] == 1 and ctx["foot_length_cm"] == 24.5
+    assert ctx.participant == "P01" and ctx.trial_index == 1 and ctx.foot_length_cm == 24.5
     first = study.schedule.current
     assert study.banner() == f"participant **P01** · {first.label} · trial 1 of 8"
     started = study.begin_trial(PolicyIdentity("ckpt_a.pt", SHA_A))
-    assert started["trial_id"] == study.running.trial_id and started["checkpoint"] == "ckpt_a.pt"
-    assert started["checkpoint_sha256"] == SHA_A
+    assert started.trial_id == study.running.trial_id and started.checkpoint == "ckpt_a.pt"
+    assert started.checkpoint_sha256 == SHA_A
     (row,) = study.store.open_trials()
     assert (row.method, row.checkpoint, row.checkpoint_sha256) == (first.method, "ckpt_a.pt", SHA_A)
     with pytest.raises(UserError, match="still running"):
@@ -79,8 +80,8 @@ def test_a_trial_runs_from_schedule_to_confirmed_outcome(study, tmp_path):
                           {"insert_success": True, "dress_success": False, "failure": "heel_catch",
                            "phase": 3, "ended": {"reason": "completed"}})
     pending = study.recording_finished(result)
-    assert pending.trial_id == started["trial_id"] and pending.source == "sim judge"
-    assert pending.episode_path == f"trials/P01/trial_{started['trial_id']}.h5"
+    assert pending.trial_id == started.trial_id and pending.source == "sim judge"
+    assert pending.episode_path == f"trials/P01/trial_{started.trial_id}.h5"
     o = pending.outcome
     assert (o.insert_success, o.dress_success, o.failure_mode, o.aborted) == (True, False, "heel_catch", False)
     assert o.max_tactile_n == (7.0, 12.0, 15.0)
@@ -153,7 +154,7 @@ def test_demos_are_indexed_and_soft_deleted_and_unknown_trials_ignored(study, tm
 
     # A trial recording nobody here is running (e.g. begun before a restart) changes nothing.
     enrol(study)
-    stray = trial_result(study, tmp_path, {**study.trial_context(), "trial_id": 99}, [0], [[0, 0]], {})
+    stray = trial_result(study, tmp_path, replace(study.trial_context(), trial_id=99), [0], [[0, 0]], {})
     assert study.recording_finished(stray) is None and study.pending is None
 
 
@@ -201,8 +202,8 @@ def test_design_change_rebuilds_a_teleop_schedule_and_the_second_participant_is_
     assert sorted(order_1) == sorted(order_2) and order_1 != order_2
     study.set_design(("teleop",), ("known",), 3)
     ctx = study.begin_trial(PolicyIdentity("ignored.pt"))
-    assert ctx["method"] == "teleop" and ctx["checkpoint"] == "" and ctx["participant"] == "P02"
-    assert ctx["checkpoint_sha256"] == "" and study.store.open_trials()[0].checkpoint_sha256 == ""
+    assert ctx.method == "teleop" and ctx.checkpoint == "" and ctx.participant == "P02"
+    assert ctx.checkpoint_sha256 == "" and study.store.open_trials()[0].checkpoint_sha256 == ""
 
 
 def test_check_begin_refuses_with_the_reason_and_writes_nothing(study):
@@ -217,7 +218,7 @@ def test_check_begin_refuses_with_the_reason_and_writes_nothing(study):
     with pytest.raises(UserError, match="still running"):
         study.check_begin()
     # A start the loop refused at once: the row goes, the slot is due again, nothing stays behind.
-    study.withdraw_trial(started["trial_id"])
+    study.withdraw_trial(started.trial_id)
     assert study.running is None and study.store.trials(include_open=True) == []
     assert study.check_begin() == slot
 
