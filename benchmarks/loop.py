@@ -108,13 +108,14 @@ def _stop_latencies(app: ConsoleApp, count: int, busy: bool) -> list[float]:
         if busy:
             loop.post(I.Jog(None, JogCommand("both", np.array([0.0, 0.0, 0.002])), Pattern.PARALLEL))
         time.sleep(rng.uniform(0.06, 0.12))
-        n = len(loop.tick_log)
+        posted = time.monotonic()
         loop.post(I.Stop(None, "bench"))
-        deadline = time.monotonic() + 1.0
-        while time.monotonic() < deadline:
-            hits = [r for r in list(loop.tick_log)[n:] if r.event == "Stop"]
-            if hits:
-                latencies.append((hits[0].t_command - hits[0].t_posted) * 1e3)
+        deadline = posted + 1.0
+        while time.monotonic() < deadline:  # the stop's record is among the last few (cheap to look at)
+            hit = next((r for r in (loop.tick_log[-k] for k in range(1, min(4, len(loop.tick_log)) + 1))
+                        if r.event == "Stop" and r.t_posted >= posted), None)
+            if hit is not None:
+                latencies.append((hit.t_command - hit.t_posted) * 1e3)
                 break
             time.sleep(0.002)
         if busy:  # back off the hold so the next jog is allowed

@@ -84,7 +84,7 @@ def build_robot(options: AppOptions, model: RobotModel, camera_size: tuple[int, 
     from console.sim.world import DressingWorld
 
     world = DressingWorld(model, SceneCondition(), seed=0)
-    return SimRobot(model, world=world, camera_size=camera_size, realtime=True)
+    return SimRobot(model, world=world, camera_size=camera_size, realtime=True, camera_process=True)
 
 
 def build_pipeline(options: AppOptions) -> PerceptionPipeline:

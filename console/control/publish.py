@@ -10,14 +10,10 @@ from console.robot.state import RobotState
 if TYPE_CHECKING:
     from console.control.loop import ControlLoop
 
-STATS_EVERY = 10  # ticks between loop-statistics refreshes (percentiles cost ~0.1 ms)
-
 
 def build_snapshot(loop: ControlLoop, state: RobotState, t0: float) -> Snapshot:
     seen, run, rec = loop.seen, loop.run, loop.recording
     p = seen.result if seen is not None else None
-    previous = loop.bus.latest()
-    stats = loop.timer.stats() if previous is None or loop.tick % STATS_EVERY == 0 else previous.loop
     worker = loop.perception
     teleop_targets = getattr(loop.mode, "hand_targets", None)
     return Snapshot(
@@ -26,7 +22,7 @@ def build_snapshot(loop: ControlLoop, state: RobotState, t0: float) -> Snapshot:
         tactile=state.tactile, thumb_tips=loop.model.thumb_tips(state.q),
         hand_targets=None if teleop_targets is None else teleop_targets.copy(),
         phase=state.truth.phase if state.truth is not None else loop.marked_phase,
-        loop=stats, controller_id=loop.roles.controller,
+        controller_id=loop.roles.controller,
         safety=SafetyStatus(loop.estop, loop.fault, loop.last_trip),
         recording=RecordingStatus(rec.active, rec.recorder.frames, rec.recorder.auto_stop_ticks,
                                   str(rec.recorder.path) if rec.recorder.path else None, rec.last_saved, rec.error),

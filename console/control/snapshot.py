@@ -9,7 +9,6 @@ from enum import Enum
 import numpy as np
 
 from console.control.outcome import RunEnd, Trip
-from console.control.timer import LoopStats
 from console.robot.state import Phase
 
 
@@ -77,7 +76,6 @@ class Snapshot:
     thumb_tips: np.ndarray  # (2, 3) m world
     hand_targets: np.ndarray | None  # (2, 3) m, teleop targets when teleoperating
     phase: Phase | None  # sim truth, or operator marks on the real robot
-    loop: LoopStats
     controller_id: int | None
     safety: SafetyStatus
     recording: RecordingStatus

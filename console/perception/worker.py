@@ -22,6 +22,7 @@ import numpy as np
 
 from console.perception.pipeline import PerceptionPipeline, PerceptionResult
 from console.robot.state import SceneTruth
+from console.threads import lower_priority
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,7 @@ class PerceptionWorker:
 
     # ---- the perception thread ------------------------------------------------------------------
     def _run(self) -> None:
+        lower_priority(5)  # perception serves the tick at its own rate; the tick itself wins the cores
         while True:
             with self._lock:
                 self._new.wait_for(lambda: self._pending is not None or self._halt)

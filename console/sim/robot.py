@@ -8,7 +8,8 @@ Two clocks, chosen at construction:
   20 Hz tick of the joints and the scene, deterministic.
 
 A camera thread renders the latest world state at about 20 Hz (when someone uses the camera, see
-``set_camera_active``), so a tick never waits for ray casting; ``read`` returns the latest rendered
+``set_camera_active``; with ``camera_process=True``, the console's choice, the ray casting runs in a
+process of its own, see camera_process.py), so a tick never waits for it; ``read`` returns the latest rendered
 image together with the object ids and depth rendered from the same state. Scene changes from the
 console (other threads) are queued and applied at the next physics step.
 """
@@ -23,6 +24,7 @@ import numpy as np
 
 from console.robot.interface import Robot
 from console.robot.state import Phase, RobotState, SceneTruth
+from console.sim.camera_process import CameraProcess
 from console.sim.joints import DT, JointServo
 from console.sim.judge import episode_flags
 from console.sim.render import Renderer, check_width, image_height
@@ -60,7 +62,7 @@ class SimRobot(Robot):
     """Simulated robot; with a ``DressingWorld`` it also carries the foot, the sock and the camera."""
 
     def __init__(self, model, world: DressingWorld | None = None, camera_size: tuple[int, int] = (128, 96),
-                 render: bool = True, realtime: bool = False) -> None:
+                 render: bool = True, realtime: bool = False, camera_process: bool = False) -> None:
         self.model = model
         self._world = world
         self._servo = JointServo(model, DT)
@@ -82,6 +84,8 @@ class SimRobot(Robot):
         self._stop = threading.Event()
         self._wake = threading.Event()
         self._camera_active = True
+        self._camera_process_wanted = camera_process  # ray casting in its own process (the console)
+        self._camera_process: CameraProcess | None = None
         self._threads: list[threading.Thread] = []
         self.render_errors = 0
         self.realtime = realtime
@@ -135,7 +139,7 @@ class SimRobot(Robot):
         self._stop.set()
         self._wake.set()
         for thread in self._threads:
-            thread.join(timeout=2.0)
+            thread.join(timeout=5.0)
         self._threads = []
 
     def _step_physics(self, target: np.ndarray) -> None:
@@ -240,9 +244,25 @@ class SimRobot(Robot):
         self._wake.set()
 
     # ------------------------------------------------------------------ camera thread
+    def _open_renderer(self):
+        """A function SceneFrame -> (rgb, ids, depth): in a camera process when asked, else in this thread."""
+        if self._camera_process_wanted:
+            try:
+                self._camera_process = CameraProcess(self.model.urdf_path, *self.camera_size)
+                return self._camera_process.render
+            except (RuntimeError, OSError):
+                self.render_errors += 1  # rendering goes on in this thread
+        renderer = Renderer(*self.camera_size)
+
+        def render(frame: SceneFrame):
+            res = render_frame(self.model, frame, renderer)
+            return res.rgb, res.object_ids, res.depth_m
+
+        return render
+
     def _render_loop(self) -> None:
         lower_priority()
-        renderer = Renderer(*self.camera_size)
+        render = self._open_renderer()
         done_seq = -1
         while not self._stop.is_set():
             self._wake.wait(RENDER_PERIOD_S)
@@ -253,14 +273,16 @@ class SimRobot(Robot):
                 continue
             t0 = time.monotonic()
             try:
-                res = render_frame(self.model, frame, renderer)
+                image = render(frame)
             except Exception:  # a broken frame must not kill the camera; count it for the status strip
                 self.render_errors += 1
                 continue
             with self._lock:
                 if seq >= self._min_seq:
-                    self._image = (res.rgb, res.object_ids, res.depth_m)
+                    self._image = image
             done_seq = seq
             rest = RENDER_PERIOD_S - (time.monotonic() - t0)
             if rest > 0:
                 self._stop.wait(rest)
+        if self._camera_process is not None:
+            self._camera_process.close()

@@ -8,6 +8,8 @@ from console.control import intents as I
 from console.control.snapshot import Mode, Snapshot
 from console.ui.context import UiContext
 
+STATS_MAX_AGE_S = 0.5  # loop statistics are computed on the UI's time, at most this often
+
 MODE_COLOURS = {Mode.HOLD: "#9aa4b2", Mode.TELEOP: "#4dabf7", Mode.HOMING: "#4dabf7",
                 Mode.AUTONOMOUS: "#51cf66", Mode.ESTOP: "#ff6b6b"}
 
@@ -59,13 +61,14 @@ class StatusStrip:
         controlling = snap.controller_id == me
         who = "you" if controlling else (f"client {snap.controller_id}" if snap.controller_id is not None else "nobody")
         colour = MODE_COLOURS.get(snap.mode, "#ffffff")
+        loop = self.ctx.loop.timer.stats(max_age_s=STATS_MAX_AGE_S)
         safety = "E-STOP latched" if snap.safety.estop else (
             f"**fault:** {snap.safety.fault}" if snap.safety.fault else "ok")
         lines = [
             f"<span style='color:{colour};font-weight:700;font-size:1.2em'>{snap.mode.value}</span>"
             + (" &nbsp;● REC" if snap.recording.active else ""),
-            f"loop {snap.loop.rate_hz:.1f} Hz · tick {snap.loop.tick_median_ms:.1f} ms "
-            f"(p99 {snap.loop.tick_p99_ms:.1f} ms) · perception {snap.perception.rate_hz:.1f} Hz",
+            f"loop {loop.rate_hz:.1f} Hz · tick {loop.tick_median_ms:.1f} ms "
+            f"(p99 {loop.tick_p99_ms:.1f} ms) · perception {snap.perception.rate_hz:.1f} Hz",
             f"safety: {safety}",
             f"control: {who}" + ("" if controlling else " (observing)"),
         ]

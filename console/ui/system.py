@@ -9,6 +9,7 @@ import viser
 
 from console.control.snapshot import Snapshot
 from console.ui.context import UiContext
+from console.ui.status import STATS_MAX_AGE_S
 
 
 class SystemPanel:
@@ -33,9 +34,10 @@ class SystemPanel:
         self._text = ("", "")
 
     def update(self, snap: Snapshot) -> None:
-        sections = " · ".join(f"{k} {v:.2f} ms" for k, v in snap.loop.sections_median_ms.items())
-        stats = (f"ticks {snap.loop.ticks} · overruns {snap.loop.overruns} · jitter "
-                 f"{snap.loop.period_jitter_ms:.2f} ms  \n{sections}")
+        loop = self.ctx.loop.timer.stats(max_age_s=STATS_MAX_AGE_S)
+        sections = " · ".join(f"{k} {v:.2f} ms" for k, v in loop.sections_median_ms.items())
+        stats = (f"ticks {loop.ticks} · overruns {loop.overruns} · jitter "
+                 f"{loop.period_jitter_ms:.2f} ms  \n{sections}")
         access = self.ctx.access.summary() if self.ctx.access is not None else ""
         if access:  # connections that never entered the passcode: one counted line, never one per event
             stats += f"  \n{access}"

@@ -1,0 +1,26 @@
+"""The sim camera's own process renders exactly what the in-thread renderer renders."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from console.sim.camera_process import CameraProcess
+from console.sim.render import Renderer
+from console.sim.scene import SceneCondition
+from console.sim.world import DressingWorld, render_frame
+
+
+def test_the_camera_process_renders_the_same_frame_as_the_thread(robot_model):
+    world = DressingWorld(robot_model, SceneCondition(), seed=0)
+    frame = world.frame()
+    local = render_frame(robot_model, frame, Renderer(64, 48))
+    proc = CameraProcess(robot_model.urdf_path, 64, 48)
+    try:
+        rgb, ids, depth = proc.render(frame)
+        assert np.array_equal(rgb, local.rgb) and np.array_equal(ids, local.object_ids)
+        assert np.array_equal(depth, local.depth_m)
+        world.step(world.last.q)
+        assert proc.render(world.frame())[0].shape == (48, 64, 3)  # it keeps serving
+    finally:
+        proc.close()
+    assert not proc.alive
