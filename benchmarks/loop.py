@@ -98,7 +98,8 @@ def _measure(app: ConsoleApp, seconds: float, jog: bool) -> dict:
         rates.append(loop.perception.rate_hz())
         time.sleep(0.05)
     stats = loop.timer.stats()
-    return {"stats": stats, "ticks": loop.timer.ticks - start_ticks, "perception_hz": float(np.median(rates))}
+    return {"stats": stats, "ticks": loop.timer.ticks - start_ticks, "perception_hz": float(np.median(rates)),
+            "perception_frame_ms": loop.bus.latest().perception.latency_ms}
 
 
 def _stop_latencies(app: ConsoleApp, count: int, busy: bool) -> list[float]:
@@ -149,7 +150,8 @@ def run(args) -> dict:
             _wait(lambda: app.ui.clients, 60, "the client was not admitted")  # its panels are built
             _wait(lambda: app.loop.bus.latest().perception.rgb is not None, 30, "no camera frame")
             prompt_from_truth(app)
-            _wait(lambda: app.loop.bus.latest().perception.frame_index >= 0, 600, "no frame perceived")
+            # Two frames perceived (a real-size SAM2 on a CPU takes seconds each): the rate is measurable.
+            _wait(lambda: app.loop.bus.latest().perception.frame_index >= 1, 900, "no second frame perceived")
             teleop = _measure(app, seconds, jog=True)
             busy = _stop_latencies(app, 40, busy=True)
             idle = _stop_latencies(app, 40, busy=False)
@@ -173,7 +175,8 @@ def run(args) -> dict:
         "period_jitter_ms": round(t.period_jitter_ms, 3),
         "overruns": t.overruns,
         "ticks_measured": teleop["ticks"],
-        "perception_hz": round(teleop["perception_hz"], 2),
+        "perception_hz": round(teleop["perception_hz"], 3),
+        "perception_frame_ms": round(teleop["perception_frame_ms"], 1),
         "abort_latency_p99_ms": _p(busy, 99),
         "abort_latency_median_ms": _p(busy, 50),
         "abort_latency_idle_p99_ms": _p(idle, 99),

@@ -17,14 +17,39 @@ from console.control.snapshot import Mode
 from console.errors import UserError
 from console.perception.prompts import PromptSet
 from console.robot.state import OBJECTS, Phase, RobotState
+from console.trials.study import TrialContext
 
 if TYPE_CHECKING:
     from console.control.loop import ControlLoop
 
 
+def motion_refused(loop: ControlLoop) -> str | None:
+    """Why the robot may not start moving now (a latch the controller must clear), None when it may."""
+    if loop.estop:
+        return "E-STOP is latched"
+    if loop.fault is not None:
+        return f"safety fault: {loop.fault} (acknowledge it first)"
+    return None
+
+
+def _refuse_motion(loop: ControlLoop) -> None:
+    if why := motion_refused(loop):
+        raise UserError(why)
+    if loop.running is not None:
+        raise UserError("autonomous run in progress")
+
+
+def _start_recording(loop: ControlLoop, context: I.DemoContext | TrialContext, source: str,
+                     auto_stop_ticks: int) -> None:
+    loop.marked_phase = Phase.APPROACH  # marks from the last run must not label this one
+    prompts = loop.prompts.to_json() if loop.prompts is not None else {}
+    path = loop.recording.start(context, source, prompts, auto_stop_ticks)
+    loop.message = f"recording {path.name}"
+
+
 def _teleop(loop: ControlLoop) -> Teleop:
     """The teleop mode, entered if the robot is not teleoperated yet (only from a non-autonomous mode)."""
-    loop.refuse_motion(during_run=True)
+    _refuse_motion(loop)
     if not isinstance(loop.mode, Teleop):
         loop.switch(Teleop(loop.teleop, loop.dt, loop.config.jog_timeout_s, loop.clock))
     return loop.mode
@@ -40,7 +65,7 @@ def set_hand_targets(loop: ControlLoop, intent: I.SetHandTargets, state: RobotSt
 
 def go_to_pose(loop: ControlLoop, intent: I.GoHome | I.Retreat, state: RobotState,
                then: I.StartAutonomous | None = None) -> None:
-    loop.refuse_motion(during_run=True)
+    _refuse_motion(loop)
     pose = getattr(intent, "pose", "dressing_home")
     c = loop.config
     loop.switch(Homing(loop.teleop, loop.model.pose(pose), pose, c.home_speed_fraction, c.home_tolerance_rad,
@@ -66,7 +91,7 @@ def set_prompts(loop: ControlLoop, intent: I.SetPrompts, state: RobotState) -> N
 
 def start_recording(loop: ControlLoop, intent: I.StartRecording, state: RobotState) -> None:
     source = "policy" if loop.running is not None else "teleop"
-    loop.start_recording(intent.context, source, intent.auto_stop_ticks)
+    _start_recording(loop, intent.context, source, intent.auto_stop_ticks)
 
 
 def stop_recording(loop: ControlLoop, intent: I.StopRecording, state: RobotState) -> None:
@@ -76,7 +101,7 @@ def stop_recording(loop: ControlLoop, intent: I.StopRecording, state: RobotState
 def start_refusal(loop: ControlLoop, prompts: PromptSet | None) -> str | None:
     """Why an autonomous run may not start now, None when it may. Only reads: the UI asks it too,
     before it writes a trial row (``ControlLoop.start_refusal``)."""
-    if why := loop.motion_refused():
+    if why := motion_refused(loop):
         return why
     if loop.running is not None:
         return "an autonomous run is in progress"
@@ -104,7 +129,7 @@ def start_autonomous(loop: ControlLoop, intent: I.StartAutonomous, state: RobotS
     loop.switch(run)
     loop.message = "autonomous run started"
     if intent.trial is not None and not loop.recording.active:
-        loop.start_recording(intent.trial, "policy", auto_stop_ticks=0)
+        _start_recording(loop, intent.trial, "policy", auto_stop_ticks=0)
 
 
 def use_policy(loop: ControlLoop, intent: I.UsePolicy, state: RobotState) -> None:

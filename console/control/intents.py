@@ -18,6 +18,14 @@ from console.trials.study import TrialContext
 
 
 @dataclass(frozen=True)
+class Posted:
+    """The answer to ``post``: accepted or why not (shown to the client that asked)."""
+
+    ok: bool
+    reason: str | None = None
+
+
+@dataclass(frozen=True)
 class Jog:
     """Move a hand by ``jog.displacement`` this tick. A held button re-sends it; it expires on its own."""
 

@@ -22,7 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from console.control import intents as I
+from console.control.camera_feed import CameraFeed
 from console.control.handlers import HANDLERS, start_refusal
+from console.control.intents import Posted
 from console.control.modes import Autonomy, ControlMode, Hold, Homing, TickInput
 from console.control.outcome import EndReason, RunEnd, SafetyRule, Trip, Tripped
 from console.control.publish import build_snapshot
@@ -30,16 +32,15 @@ from console.control.recorder import Recorder, RecordingResult
 from console.control.recording import RecordingSession
 from console.control.roles import Roles
 from console.control.safety import SafetySupervisor
-from console.control.snapshot import Mode, Snapshot, SnapshotBus
+from console.control.snapshot import Mode, Snapshot, SnapshotBus, TickRecord
 from console.control.timer import LoopTimer
 from console.errors import UserError
 from console.perception.prompts import PromptSet
-from console.perception.worker import PerceivedFrame, PerceptionWorker
+from console.perception.worker import PerceptionWorker
 from console.policy.runner import Policy
 from console.robot.model import RobotModel
 from console.robot.state import Phase, RobotState
 from console.robot.teleop import TeleopMapper
-from console.trials.study import TrialContext
 
 
 @dataclass(frozen=True)
@@ -51,27 +52,6 @@ class LoopConfig:
     tick_log_size: int = 4000
 
 
-@dataclass(frozen=True)
-class Posted:
-    """The answer to ``post``: accepted or why not (shown to the client that asked)."""
-
-    ok: bool
-    reason: str | None = None
-
-
-@dataclass(frozen=True)
-class TickRecord:
-    """One line of the loop's own log; tests and the abort benchmark read it."""
-
-    tick: int
-    t_start: float
-    t_command: float  # when the command (or hold) was sent
-    mode: str
-    held: bool
-    event: str | None = None
-    t_posted: float | None = None  # for stop events: when the intent was posted
-
-
 class ControlLoop:
     def __init__(self, robot, model: RobotModel, safety: SafetySupervisor, teleop: TeleopMapper, roles: Roles,
                  recorder: Recorder, perception: PerceptionWorker | None = None, policy: Policy | None = None,
@@ -79,12 +59,8 @@ class ControlLoop:
                  clock: Callable[[], float] = time.monotonic, watched: Callable[[], bool] | None = None):
         self.robot, self.model, self.safety, self.teleop, self.roles = robot, model, safety, teleop, roles
         self.perception = perception
+        self.feed = CameraFeed(robot, perception, camera, safety.config.stale_perception_ms, watched)
         self.policy = policy  # the policy the next autonomous run uses (UsePolicy swaps it)
-        self.camera = camera  # a console.perception.camera.Camera used instead of the robot's own image
-        # Whether anyone looks (a connected browser); None = always. Nobody looking, no recording and no
-        # run: the camera is not rendered and nothing is segmented, so an idle console costs little.
-        self.watched = watched
-        self._camera_on: bool | None = None
         self.config = config or LoopConfig()
         self.clock = clock
         self.dt = 1.0 / self.config.rate_hz
@@ -111,9 +87,6 @@ class ControlLoop:
         self.last_trip: Trip | None = None
         self.message: str | None = None
         self.prompts: PromptSet | None = None
-        self.camera_rgb: np.ndarray | None = None  # the latest camera frame (robot's or external camera's)
-        self.seen: PerceivedFrame | None = None  # the latest perception result the loop took
-        self.seen_ok_t = -float("inf")  # capture time of the latest frame perceived without error
         self.last_truth = None  # SceneTruth of the latest reading (sim), for trial outcomes
         self.marked_phase = Phase.APPROACH  # operator marks (real robot)
         self.skip_command = False
@@ -159,7 +132,8 @@ class ControlLoop:
             self._thread = None
         self.finish_recording()
         self.recorder.wait()
-        self._collect_recordings()
+        for result in self.recording.poll():
+            self._after_recording(result)
         if self.perception is not None:
             self.perception.stop()
 
@@ -196,7 +170,8 @@ class ControlLoop:
         self._serve_stops()
         self._drain(state)
         self.timer.section("intents")
-        self._perceive(state)
+        waiting_run = isinstance(self.mode, Homing) and self.mode.then is not None
+        self.feed.update(state, needed=self.recording.active or self.running is not None or waiting_run)
         self.timer.section("perception")
         target = self._mode_target(state)
         self.timer.section("mode")
@@ -247,35 +222,10 @@ class ControlLoop:
             except UserError as err:
                 self.message = str(err)
 
-    def _camera_wanted(self) -> bool:
-        waiting_run = isinstance(self.mode, Homing) and self.mode.then is not None
-        return (self.watched is None or self.watched() or self.recording.active or self.running is not None
-                or waiting_run)
-
-    def _perceive(self, state: RobotState) -> None:
-        wanted = self._camera_wanted()
-        if wanted != self._camera_on:
-            self._camera_on = wanted
-            self.robot.set_camera_active(wanted)
-        if self.perception is None or not wanted:
-            return
-        rgb, truth, t = state.rgb, state.truth, state.t
-        if self.camera is not None:  # a real camera next to the (sim) robot: no ground truth for it
-            frame = self.camera.read_latest(max_age_ms=self.safety.config.stale_perception_ms)
-            rgb, truth, t = (frame.rgb, None, frame.t) if frame is not None else (None, None, t)
-        if rgb is not None:
-            self.camera_rgb = rgb
-            self.perception.offer(rgb, truth, t)
-        seen = self.perception.latest()
-        if seen is not None and seen is not self.seen:
-            self.seen = seen
-            if seen.result.ok:
-                self.seen_ok_t = seen.frame_t
-
     def _mode_target(self, state: RobotState) -> np.ndarray | None:
         mode = self.mode
         try:
-            target = mode.target(TickInput(state, self.q_target, self.seen, self.seen_ok_t, self.clock()))
+            target = mode.target(TickInput(state, self.q_target, self.feed.seen, self.feed.seen_ok_t, self.clock()))
         except Tripped as tripped:
             self.trip(tripped.trip)
             return None
@@ -309,36 +259,16 @@ class ControlLoop:
         return False
 
     def _record(self, state: RobotState) -> None:
-        self._collect_recordings()
-        if not self.recording.active:
-            return
         phase = state.truth.phase if state.truth is not None else self.marked_phase
-        failed = self.recording.append(state, self.seen, self.camera_rgb, self.q_target, self.mode.kind.value,
-                                       int(phase))
-        if failed is not None:
-            self._after_recording(failed)
-        elif self.recording.due:
-            self.finish_recording()
+        for result in self.recording.record(state, self.feed.seen, self.feed.camera_rgb, self.q_target,
+                                            self.mode.kind.value, int(phase)):
+            self._after_recording(result)
 
     # ---- what modes and handlers use (control thread) -----------------------------------------
-
-    def refuse_motion(self, during_run: bool = False) -> None:
-        """Raise UserError when the robot may not start moving now."""
-        if why := self.motion_refused():
-            raise UserError(why)
-        if during_run and self.running is not None:
-            raise UserError("autonomous run in progress")
 
     def start_refusal(self, prompts: PromptSet | None = None) -> str | None:
         """Why an autonomous run may not start now (None: it may); any thread may ask, the loop decides."""
         return start_refusal(self, prompts if prompts is not None else self.prompts)
-
-    def motion_refused(self) -> str | None:
-        if self.estop:
-            return "E-STOP is latched"
-        if self.fault is not None:
-            return f"safety fault: {self.fault} (acknowledge it first)"
-        return None
 
     def switch(self, mode: ControlMode, end: RunEnd | None = None) -> None:
         """Leave the current mode (saying why) and enter ``mode``: the one place modes change."""
@@ -363,20 +293,10 @@ class ControlLoop:
         self.hold(f"safety trip: {trip}", RunEnd(EndReason.FAULT, trip=trip))
         self.q_target = None  # this tick's (or the next tick's) command holds at the measured angles
 
-    def start_recording(self, context: I.DemoContext | TrialContext, source: str, auto_stop_ticks: int) -> None:
-        self.marked_phase = Phase.APPROACH  # marks from the last run must not label this one
-        prompts = self.prompts.to_json() if self.prompts is not None else {}
-        path = self.recording.start(context, source, prompts, auto_stop_ticks)
-        self.message = f"recording {path.name}"
-
     def finish_recording(self, discard: bool = False, end: RunEnd | None = None) -> None:
         path = self.recording.finish(self.last_truth, end=end, discard=discard)
         if path is not None:
             self.message = f"{'discarding' if discard else 'saving'} {path.name}"
-
-    def _collect_recordings(self) -> None:
-        for result in self.recording.poll():
-            self._after_recording(result)
 
     def _after_recording(self, result: RecordingResult) -> None:
         self.finished_recordings.put(result)

@@ -12,7 +12,7 @@ if TYPE_CHECKING:
 
 
 def build_snapshot(loop: ControlLoop, state: RobotState, t0: float) -> Snapshot:
-    seen, run, rec = loop.seen, loop.run, loop.recording
+    seen, run, rec = loop.feed.seen, loop.run, loop.recording
     p = seen.result if seen is not None else None
     worker = loop.perception
     teleop_targets = getattr(loop.mode, "hand_targets", None)
@@ -33,7 +33,7 @@ def build_snapshot(loop: ControlLoop, state: RobotState, t0: float) -> Snapshot:
             policy_ms=run.policy_ms if run else 0.0,
         ),
         perception=PerceptionView(
-            frame_index=p.frame_index if p else -1, rgb=seen.rgb if seen is not None else loop.camera_rgb,
+            frame_index=p.frame_index if p else -1, rgb=seen.rgb if seen is not None else loop.feed.camera_rgb,
             masks=p.masks if p else None, depth=p.depth if p else None,
             latency_ms=p.latency_ms if p else 0.0, error=p.error if p else None,
             depth_m=getattr(state.truth, "depth_m", None),

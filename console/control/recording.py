@@ -55,11 +55,21 @@ class RecordingSession:
         if self.active and self.trip is None:
             self.trip = trip
 
-    def append(self, state: RobotState, seen: PerceivedFrame | None, camera_rgb: np.ndarray | None,
-               q_target: np.ndarray, mode: str, phase: int) -> RecordingResult | None:
-        """Write this tick (the perceived frame with its masks, else the camera's latest frame).
+    def record(self, state: RobotState, seen: PerceivedFrame | None, camera_rgb: np.ndarray | None,
+               q_target: np.ndarray, mode: str, phase: int) -> list[RecordingResult]:
+        """Write this tick when recording (auto-stopping when due); the recordings that finished since."""
+        done = self.recorder.poll()
+        if self.active:
+            failed = self._append(state, seen, camera_rgb, q_target, mode, phase)
+            if failed is not None:
+                done.append(failed)
+            elif self.recorder.due:
+                self.finish(state.truth)
+        return done
 
-        Returns a result when the recording ended on a write error."""
+    def _append(self, state: RobotState, seen: PerceivedFrame | None, camera_rgb: np.ndarray | None,
+                q_target: np.ndarray, mode: str, phase: int) -> RecordingResult | None:
+        """One frame: the perceived frame with its masks, else the camera's latest frame."""
         idx = self.arm_indices
         rgb = seen.rgb if seen is not None else camera_rgb
         h, w = rgb.shape[:2] if rgb is not None else self.image_size
@@ -74,10 +84,6 @@ class RecordingSession:
             q_all=state.q.astype(np.float32), phase=int(phase), mode=mode,
         )
         return self.recorder.append(frame)
-
-    @property
-    def due(self) -> bool:
-        return self.recorder.due
 
     def finish(self, truth: SceneTruth | None, end: RunEnd | None = None, discard: bool = False) -> Path | None:
         """Stop and commit in the background, with the judge's verdict (sim) and how a run ended."""

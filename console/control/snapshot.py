@@ -85,6 +85,19 @@ class Snapshot:
     message: str | None  # the latest notable event, for the System log
 
 
+@dataclass(frozen=True)
+class TickRecord:
+    """One line of the loop's own log; tests and the abort benchmark read it."""
+
+    tick: int
+    t_start: float
+    t_command: float  # when the command (or hold) was sent
+    mode: str
+    held: bool
+    event: str | None = None
+    t_posted: float | None = None  # for stop events: when the intent was posted
+
+
 class SnapshotBus:
     """Latest-wins hand-off from the control thread to any number of readers."""
 

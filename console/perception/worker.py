@@ -45,18 +45,17 @@ class _Offer:
 class PerceptionWorker:
     """Owns one ``PerceptionPipeline``; only its thread (or ``offer`` when inline) calls ``step``."""
 
-    def __init__(self, pipeline: PerceptionPipeline, inline: bool = False, rate_window_s: float = 2.0,
+    def __init__(self, pipeline: PerceptionPipeline, inline: bool = False, rate_frames: int = 20,
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.pipeline = pipeline
         self.inline = inline
-        self.rate_window_s = rate_window_s
         self.clock = clock
         self._lock = threading.Lock()
         self._new = threading.Condition(self._lock)
         self._pending: _Offer | None = None
         self._last_offered: np.ndarray | None = None  # same object again = same frame, not offered twice
         self._latest: PerceivedFrame | None = None
-        self._done: deque[float] = deque(maxlen=64)  # finish times, for the rate
+        self._done: deque[float] = deque(maxlen=rate_frames)  # finish times of the last frames, for the rate
         self._halt = False
         self._busy = False
         self._thread: threading.Thread | None = None
@@ -101,13 +100,13 @@ class PerceptionWorker:
             return self._latest
 
     def rate_hz(self, now: float | None = None) -> float:
-        """Finished frames per second over the last ``rate_window_s`` (0 until two have finished).
+        """Finished frames per second over the last ``rate_frames`` frames (0 until two have finished).
 
         The mean period of the recent frames, or the silence since the last one when that is longer:
         a stalled segmenter's rate falls at once instead of a window later."""
         now = self.clock() if now is None else now
         with self._lock:
-            recent = [t for t in self._done if now - t <= self.rate_window_s]
+            recent = list(self._done)
         if len(recent) < 2:
             return 0.0
         period = (recent[-1] - recent[0]) / (len(recent) - 1)

@@ -65,6 +65,6 @@ def test_the_rate_is_the_recent_period_and_falls_when_perception_stalls():
         worker.offer(frame(k), None, now[0])
     assert worker.rate_hz() == pytest.approx(10.0)
     assert worker.rate_hz(now=0.9 + 0.5) == pytest.approx(2.0)  # 0.5 s of silence
-    assert worker.rate_hz(now=10.0) == 0.0  # nothing within the window
+    assert worker.rate_hz(now=10.9) == pytest.approx(0.1)  # a stalled segmenter: 10 s of silence
     worker.offer(worker.latest().rgb, None, 10.0)  # the same frame object again is not perceived twice
     assert worker.latest().frame_t == pytest.approx(0.9)
