@@ -148,7 +148,7 @@ def run(args) -> dict:
             idle_cpu = 100.0 * (_cpu_s() - cpu0) / (time.monotonic() - t0)
             connect_fake_client(app.port, stop)
             _wait(lambda: app.ui.clients, 60, "the client was not admitted")  # its panels are built
-            _wait(lambda: app.loop.bus.latest().perception.rgb is not None, 30, "no camera frame")
+            _wait(lambda: app.loop.bus.latest().perception.rgb is not None, 120, "no camera frame")
             prompt_from_truth(app)
             # Two frames perceived (a real-size SAM2 on a CPU takes seconds each): the rate is measurable.
             _wait(lambda: app.loop.bus.latest().perception.frame_index >= 1, 900, "no second frame perceived")

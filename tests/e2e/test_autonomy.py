@@ -43,7 +43,7 @@ def test_start_then_abort_holds_within_one_tick(console_factory, open_page, tiny
                                                min_perception_hz=0.0))
     app = console_factory(policy=str(tiny_checkpoint), config=config)
     page = open_page(app)
-    wait_for(lambda: app.loop.bus.latest().perception.rgb is not None)
+    wait_for(lambda: app.loop.bus.latest().perception.rgb is not None, timeout=90)  # the sim camera's first frame: its own process starts first (slow on a busy machine)
     truth = oracle_masks(app.robot.read().truth.object_ids)
     prompts = PromptSet(app.ui.image_size)
     for k, obj in enumerate(("sock", "foot")):

@@ -27,7 +27,7 @@ def test_click_and_shift_click_prompt_the_segmenter(console_factory, open_page):
     page.get_by_role("button", name="Look through camera").click()
     client = app.server.get_clients()[page.client_id]
     wait_for(lambda: abs(client.camera.fov - app.ui.clients[page.client_id].scene.camera.vfov) < 1e-3)
-    snap = wait_for(lambda: (s := app.loop.bus.latest()).perception.rgb is not None and s)
+    snap = wait_for(lambda: (s := app.loop.bus.latest()).perception.rgb is not None and s, timeout=90)  # the sim camera's first frame: its own process starts first (slow on a busy machine)
     truth = oracle_masks(app.robot.read().truth.object_ids)
     u, v = interior_point(truth[1])  # a pixel well inside the foot
     page.get_by_role("button", name="foot", exact=True).click()

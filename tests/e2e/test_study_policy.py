@@ -65,7 +65,7 @@ def enrol_with_a_policy_trial_due(app, pid: str) -> None:
 
 def prompt_both_objects(app) -> None:
     wait_for(lambda: app.loop.bus.latest() is not None and app.loop.bus.latest().perception.rgb is not None,
-             timeout=30)
+             timeout=90)  # the sim camera's first frame: its own process starts first
     truth = oracle_masks(app.robot.read().truth.object_ids)
     prompts = PromptSet(app.ui.image_size)
     for k, obj in enumerate(("sock", "foot")):

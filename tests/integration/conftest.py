@@ -83,7 +83,7 @@ def prompt_both(loop, size=(48, 64)):
     loop.post(I.SetPrompts(None, prompts))
 
 
-def wait_for_camera(loop, timeout=5.0):
+def wait_for_camera(loop, timeout=20.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         snap = loop.step()

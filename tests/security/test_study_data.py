@@ -57,8 +57,10 @@ def test_observers_get_neither_the_report_nor_participant_details(console_factor
     theirs = app.ui.wait_console(observer.client_id, 30).panels["Trials"]
     wait_for(lambda: tuple(mine.participant.options) == (NONE, "P01", "P02"), message=lambda: mine.participant.options)
     wait_for(lambda: tuple(theirs.participant.options) == (NONE, "P02"), message=lambda: theirs.participant.options)
-    assert "controller's" in theirs.summary.content and "controller's" not in mine.summary.content
-    assert theirs.download.disabled and not mine.download.disabled
+    # The panels render at the UI thread's pace (slow on a busy machine): wait for what they show.
+    wait_for(lambda: "controller's" in theirs.summary.content and mine.summary.content
+             and theirs.download.disabled, message=lambda: theirs.summary.content)
+    assert "controller's" not in mine.summary.content and not mine.download.disabled
 
     _press(observer, "Download report")  # a raw message: the disabled button is no obstacle
     observer.wait(lambda c: any("Not allowed" in n for n in _notifications(c)), what="the refusal")
