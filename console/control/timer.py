@@ -98,10 +98,11 @@ class LoopTimer:
         cached = self._cached
         if cached is not None and now - cached[0] <= max_age_s:
             return cached[1]
-        with self._lock:
-            starts, compute = np.asarray(self._starts), np.asarray(self._compute) * 1e3
-            sections = {k: np.asarray(v) for k, v in self._sections.items() if v}
-        stats = self._compute_stats(starts, compute, sections)
+        with self._lock:  # plain copies only: the control thread waits for this lock at every section
+            starts, compute = list(self._starts), list(self._compute)
+            sections = {k: list(v) for k, v in self._sections.items() if v}
+        stats = self._compute_stats(np.asarray(starts), np.asarray(compute) * 1e3,
+                                    {k: np.asarray(v) for k, v in sections.items()})
         self._cached = (now, stats)
         return stats
 

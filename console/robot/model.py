@@ -360,32 +360,47 @@ def _lock_extra_joints(model: pin.Model) -> pin.Model:
     return pin.buildReducedModel(model, extra, pin.neutral(model))
 
 
-def _primitives(urdf, urdf_path: Path, links: set[str]) -> list[LinkPrimitive]:
+def urdf_visuals(urdf):
+    """Every ``<visual>`` of the URDF as (link name, T_link_visual (4, 4), rgba or None, geometry).
+
+    Named materials are resolved; ``rgba`` is None when the visual has no colour (a mesh may carry its
+    own). ``geometry`` is yourdfpy's: see ``primitive_size`` for boxes, cylinders and spheres."""
     materials = {m.name: m for m in (urdf.robot.materials or []) if m.name}
-    out: list[LinkPrimitive] = []
     for link in urdf.robot.links:
-        if link.name not in links:
-            continue
         for vis in link.visuals:
             T = np.array(vis.origin, dtype=float) if vis.origin is not None else np.eye(4)
-            rgba = (0.8, 0.8, 0.8, 1.0)
+            rgba = None
             mat = vis.material
             if mat is not None:
                 color = mat.color if mat.color is not None else getattr(materials.get(mat.name), "color", None)
                 if color is not None:
                     rgba = tuple(float(c) for c in color.rgba)
-            g = vis.geometry
-            if g.box is not None:
-                out.append(LinkPrimitive(link.name, "box", tuple(float(s) for s in g.box.size), T, rgba))
-            elif g.cylinder is not None:
-                out.append(LinkPrimitive(link.name, "cylinder", (float(g.cylinder.radius), float(g.cylinder.length)),
-                                         T, rgba))
-            elif g.sphere is not None:
-                out.append(LinkPrimitive(link.name, "sphere", (float(g.sphere.radius),), T, rgba))
-            elif g.mesh is not None:
-                box = _mesh_box(urdf_path, g.mesh, T, link.name, rgba)
-                if box is not None:
-                    out.append(box)
+            yield link.name, T, rgba, vis.geometry
+
+
+def primitive_size(geometry) -> tuple[str, tuple[float, ...]] | None:
+    """(kind, size) of a box (full edges), cylinder (radius, length along z) or sphere (radius); None else."""
+    if geometry.box is not None:
+        return "box", tuple(float(s) for s in geometry.box.size)
+    if geometry.cylinder is not None:
+        return "cylinder", (float(geometry.cylinder.radius), float(geometry.cylinder.length))
+    if geometry.sphere is not None:
+        return "sphere", (float(geometry.sphere.radius),)
+    return None
+
+
+def _primitives(urdf, urdf_path: Path, links: set[str]) -> list[LinkPrimitive]:
+    out: list[LinkPrimitive] = []
+    for link, T, rgba, g in urdf_visuals(urdf):
+        if link not in links:
+            continue
+        rgba = rgba or (0.8, 0.8, 0.8, 1.0)
+        if (primitive := primitive_size(g)) is not None:
+            out.append(LinkPrimitive(link, *primitive, T, rgba))
+        elif g.mesh is not None:
+            box = _mesh_box(urdf_path, g.mesh, T, link, rgba)
+            if box is not None:
+                out.append(box)
     return out
 
 

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import viser
 
-from console.robot.model import RobotModel
+from console.robot.model import RobotModel, primitive_size, urdf_visuals
 from console.robot.transforms import wxyz_from_matrix
 
 DEFAULT_RGBA = (0.8, 0.8, 0.8, 1.0)  # a primitive without a material colour
@@ -207,28 +207,12 @@ def _add_shape(target, name: str, shape: Shape, color: tuple[float, ...] | None)
 
 
 def _parse_shapes(urdf, urdf_path: Path) -> list[Shape]:
-    materials = {m.name: m for m in (urdf.robot.materials or []) if m.name}
     out: list[Shape] = []
-    for link in urdf.robot.links:
-        for vis in link.visuals:
-            T = np.eye(4) if vis.origin is None else np.asarray(vis.origin, float)
-            rgba = None
-            mat = vis.material
-            if mat is not None:
-                c = mat.color if mat.color is not None else getattr(materials.get(mat.name), "color", None)
-                if c is not None:
-                    rgba = tuple(float(v) for v in c.rgba)
-            g = vis.geometry
-            if g.box is not None:
-                out.append(Shape(link.name, "box", tuple(float(s) for s in g.box.size), T, rgba))
-            elif g.cylinder is not None:
-                out.append(Shape(link.name, "cylinder", (float(g.cylinder.radius), float(g.cylinder.length)), T, rgba))
-            elif g.sphere is not None:
-                out.append(Shape(link.name, "sphere", (float(g.sphere.radius),), T, rgba))
-            elif g.mesh is not None:
-                mesh = _load_mesh(urdf_path, g.mesh)
-                if mesh is not None:
-                    out.append(Shape(link.name, "mesh", (), T, rgba, mesh))
+    for link, T, rgba, g in urdf_visuals(urdf):
+        if (primitive := primitive_size(g)) is not None:
+            out.append(Shape(link, *primitive, T, rgba))
+        elif g.mesh is not None and (mesh := _load_mesh(urdf_path, g.mesh)) is not None:
+            out.append(Shape(link, "mesh", (), T, rgba, mesh))
     return out
 
 

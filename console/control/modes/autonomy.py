@@ -32,7 +32,6 @@ class Autonomy(ControlMode):
                  trial: dict | None = None) -> None:
         super().__init__()
         self.policy, self.ticks, self.limits, self.trial = policy, int(ticks), limits, trial
-        self.checkpoint = getattr(policy, "name", None)
         self.tick = 0
         self.started_t = started_t
         self.ended: RunEnd | None = None

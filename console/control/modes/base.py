@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,7 +24,7 @@ class TickInput:
     now: float  # monotonic s (the loop's clock)
 
 
-class ControlMode:
+class ControlMode(ABC):
     """Base of the modes. ``kind`` is what the snapshot shows; ``finished`` is set by ``target``."""
 
     kind: Mode = Mode.HOLD
@@ -31,12 +32,12 @@ class ControlMode:
     def __init__(self) -> None:
         self.finished: str | None = None  # a one-line message once the mode's work is done
 
-    def enter(self) -> None:
+    def enter(self) -> None:  # noqa: B027 - optional hook
         """Called when the loop switches to this mode."""
 
+    @abstractmethod
     def target(self, tick: TickInput) -> np.ndarray | None:
         """The joint target for this tick, or None to hold where the last target aimed."""
-        raise NotImplementedError
 
-    def exit(self, end: RunEnd | None) -> None:
+    def exit(self, end: RunEnd | None) -> None:  # noqa: B027 - optional hook
         """Called when the loop leaves this mode (``end`` says why when a stop or trip ended it)."""
