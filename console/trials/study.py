@@ -380,10 +380,10 @@ class StudyContext:
                 raise UserError("no trial is waiting for an outcome")
             trial = store.finish_trial(self.pending.trial_id, outcome,
                                        episode_path=self.pending.episode_path or None)
-            self.pending = None
             self.marks = []
             if self.participant is not None:
                 self._rebuild_schedule()
+            self.pending = None  # last: a reader that sees no pending trial sees the advanced schedule
             self._changed()
             return trial
 
