@@ -9,9 +9,13 @@ Features: ``observation.state`` folds what ACT and Diffusion Policy read into on
 every other observation key): arm angles (14, rad) + arm torques (14, Nm) + thumb tactile (2, N) = 30.
 ``observation.effort`` and ``observation.tactile`` are kept separately for other tools, ``action`` is the
 command sent (14, rad), ``phase`` the phase label and ``observation.timestamp_monotonic`` the measured
-time (LeRobot's ``timestamp`` is ``frame_index / fps``, not measured). The head camera is stored as
-dtype ``image`` (PNG bytes inside the parquet, struct {bytes, path}) rather than ``video``: no AV1
-encoder is available here; LeRobot reads image features as they are, and ``info.json`` says so.
+time in seconds since the episode's first frame, float32 as LeRobot hands every float back (LeRobot's
+``timestamp`` is ``frame_index / fps``, not measured; the absolute start is ``source_t0`` in the
+episode row). The head camera is stored as dtype ``image`` (PNG bytes inside the parquet, struct
+{bytes, path}), which LeRobot reads as it is.
+
+``info.json`` holds only the keys LeRobot's ``DatasetInfo`` knows (0.7.1 warns on any other key and
+its editing tools drop them); what we add about the export is in ``meta/dressing_console.json``.
 """
 
 from __future__ import annotations
@@ -45,6 +49,9 @@ EPISODES_PATH = "meta/episodes/chunk-{chunk_index:03d}/file-{file_index:03d}.par
 IMAGE_KEY = "observation.images.head"
 QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
 IMAGE_STATS_MAX_FRAMES = 100  # image stats from at most this many evenly spaced frames per episode
+EXPORT_META_PATH = "meta/dressing_console.json"  # our notes on the export, outside info.json
+IMAGE_STORAGE = ("observation.images.head is dtype 'image': PNG bytes in the data parquet "
+                 "(struct {bytes, path}), not video")
 
 TACTILE_NAMES = ["thumb_l", "thumb_r"]
 EFFORT_NAMES = [f"{j}_tau" for j in ARM_JOINTS]
@@ -76,7 +83,7 @@ def features(height: int, width: int) -> dict:
         "observation.state": {"dtype": "float32", "shape": [len(STATE_NAMES)], "names": list(STATE_NAMES)},
         "observation.effort": {"dtype": "float32", "shape": [14], "names": list(EFFORT_NAMES)},
         "observation.tactile": {"dtype": "float32", "shape": [2], "names": list(TACTILE_NAMES)},
-        "observation.timestamp_monotonic": {"dtype": "float64", "shape": [1], "names": None},
+        "observation.timestamp_monotonic": {"dtype": "float32", "shape": [1], "names": None},
         "action": {"dtype": "float32", "shape": [14], "names": list(ARM_JOINTS)},
         "phase": {"dtype": "int64", "shape": [1], "names": None},
     }
@@ -127,7 +134,11 @@ def _image_stats(rgb: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def _aggregate_image_stats(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
-    """Exact min/max/mean/std over episodes; quantiles as the count-weighted mean (LeRobot's rule)."""
+    """Dataset image stats from per-episode ones, by LeRobot 0.7.1's rule (``aggregate_feature_stats``
+    in ``lerobot/datasets/compute_stats.py``): min/max/mean/std exact over episodes weighted by frame
+    count; each quantile an envelope, the smallest episode value for q01..q50 and the largest above
+    (a bound, since global quantiles cannot be recovered from per-episode ones; 0.4.x took a
+    count-weighted mean instead). Vector features get exact quantiles over all frames instead."""
     w = np.array([p["count"][0] for p in parts], dtype=np.float64)
     mean = sum(wi * p["mean"] for wi, p in zip(w, parts, strict=True)) / w.sum()
     second = sum(wi * (p["std"] ** 2 + p["mean"] ** 2) for wi, p in zip(w, parts, strict=True)) / w.sum()
@@ -140,7 +151,8 @@ def _aggregate_image_stats(parts: list[dict[str, np.ndarray]]) -> dict[str, np.n
     }
     for q in QUANTILES:
         key = f"q{round(q * 100):02d}"
-        out[key] = sum(wi * p[key] for wi, p in zip(w, parts, strict=True)) / w.sum()
+        per_episode = np.stack([p[key] for p in parts])
+        out[key] = per_episode.min(axis=0) if q <= 0.5 else per_episode.max(axis=0)
     return out
 
 
@@ -165,7 +177,7 @@ def _episode_columns(ep, episode_index: int, start_index: int, fps: int) -> dict
         "observation.state": np.concatenate([q, tau, tactile], axis=1).astype(np.float32),
         "observation.effort": tau.astype(np.float32),
         "observation.tactile": tactile.astype(np.float32),
-        "observation.timestamp_monotonic": ep.array("t").astype(np.float64),
+        "observation.timestamp_monotonic": relative_time(ep.array("t")),
         "action": ep.array("command").astype(np.float32),
         "phase": ep.array("phase").astype(np.int64),
         "timestamp": (frame_index / fps).astype(np.float32),
@@ -175,6 +187,13 @@ def _episode_columns(ep, episode_index: int, start_index: int, fps: int) -> dict
         "task_index": np.zeros(n, dtype=np.int64),
         "_rgb": rgb,
     }
+
+
+def relative_time(t: np.ndarray) -> np.ndarray:
+    """Measured seconds since the episode's first frame, float32 (computed in float64 first, so a
+    large absolute clock loses nothing before the subtraction)."""
+    t = np.asarray(t, dtype=np.float64)
+    return (t - t[0]).astype(np.float32)
 
 
 def _table(cols: dict, feats: dict, schema: pa.Schema) -> pa.Table:
@@ -303,6 +322,7 @@ def _write(paths, work: Path, out_dir: Path, fps, feats, schema, height, width, 
         with open_episode(path) as ep:
             cols = _episode_columns(ep, episode_index, total, fps)
             meta_json = json.dumps(asdict(ep.meta), default=str)
+            t0 = float(ep.array("t")[0])
         table = _table(cols, feats, schema)
         if writer is not None and file_bytes + table.nbytes > limit:
             writer.close()
@@ -335,6 +355,7 @@ def _write(paths, work: Path, out_dir: Path, fps, feats, schema, height, width, 
             "meta/episodes/file_index": 0,
             "source_path": str(path),
             "source_meta": meta_json,
+            "source_t0": t0,
         }
         for feat, d in st.items():
             for s, v in d.items():
@@ -370,11 +391,16 @@ def _write(paths, work: Path, out_dir: Path, fps, feats, schema, height, width, 
         "data_path": DATA_PATH,
         "video_path": None,
         "features": feats,
-        "image_storage": "observation.images.head is dtype 'image': PNG bytes in the data parquet (struct "
-        "{bytes, path}), not video; the exporting machine has no AV1 encoder",
-        "exported_by": "dressing-console",
     }
     (meta / "info.json").write_text(json.dumps(info, indent=4))
+    ours = {
+        "exported_by": "dressing-console",
+        "image_storage": IMAGE_STORAGE,
+        "timestamp_monotonic": "seconds since the episode's first frame; absolute start in source_t0",
+        "image_stats_rule": "LeRobot 0.7.1 aggregate_feature_stats (quantile envelope over episodes)",
+        "state_names": list(STATE_NAMES),
+    }
+    (work / EXPORT_META_PATH).write_text(json.dumps(ours, indent=4))
     return LeRobotExport(out_dir, len(paths), total, tuple(data_files), tuple(paths))
 
 

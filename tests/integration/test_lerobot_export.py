@@ -58,7 +58,16 @@ def test_round_trip(demos, tmp_path):
         "names": ["height", "width", "channels"],
     }
     assert f["action"]["shape"] == [14] and f["phase"] == {"dtype": "int64", "shape": [1], "names": None}
-    assert "PNG" in info["image_storage"]
+    # Only keys LeRobot's DatasetInfo knows (0.7.1 warns on others); ours live in a file of our own.
+    assert set(info) == {
+        "codebase_version", "robot_type", "total_episodes", "total_frames", "total_tasks", "chunks_size",
+        "data_files_size_in_mb", "video_files_size_in_mb", "fps", "splits", "data_path", "video_path",
+        "features",
+    }
+    ours = json.loads((out / lerobot.EXPORT_META_PATH).read_text())
+    assert "PNG" in ours["image_storage"] and ours["exported_by"] == "dressing-console"
+    assert ours["state_names"] == STATE_NAMES
+    assert f["observation.timestamp_monotonic"] == {"dtype": "float32", "shape": [1], "names": None}
 
     tasks = pq.read_table(out / "meta" / "tasks.parquet")
     assert tasks.column("task").to_pylist() == [lerobot.TASK] and tasks.column("task_index").to_pylist() == [
@@ -84,7 +93,13 @@ def test_round_trip(demos, tmp_path):
     np.testing.assert_array_equal(
         np.array(data.column("observation.effort").to_pylist(), np.float32), src["tau"]
     )
-    np.testing.assert_array_equal(data.column("observation.timestamp_monotonic").to_numpy(), src["t"])
+    # Measured time relative to each episode's start, float32; the absolute start in the episode row.
+    ts = data.column("observation.timestamp_monotonic")
+    assert ts.type == pa.float32()
+    starts = np.repeat([e["source_t0"] for e in eps], LENGTHS)
+    np.testing.assert_allclose(ts.to_numpy().astype(np.float64) + starts, src["t"], rtol=0, atol=1e-5)
+    assert [e["source_t0"] for e in eps] == [src["t"][lo] for lo in (0, 12, 19)]
+    assert ts.to_numpy()[[0, 12, 19]].tolist() == [0.0, 0.0, 0.0]
     np.testing.assert_array_equal(data.column("phase").to_numpy(), src["phase"])
     assert data.column("index").to_pylist() == list(range(total))
     fi = np.concatenate([np.arange(n) for n in LENGTHS])
@@ -123,6 +138,13 @@ def test_round_trip(demos, tmp_path):
         np.array(img["mean"]).ravel(), src["rgb"].reshape(-1, 3).mean(0) / 255, rtol=1e-9
     )
     np.testing.assert_allclose(np.array(img["max"]).ravel(), src["rgb"].reshape(-1, 3).max(0) / 255)
+    # LeRobot 0.7.1's quantile envelope: the least episode value up to q50, the greatest above.
+    per_episode = [src["rgb"][lo:hi].reshape(-1, 3).astype(np.float64) / 255 for lo, hi in
+                   [(0, 12), (12, 19), (19, 28)]]
+    for key, q in (("q01", 0.01), ("q50", 0.5), ("q90", 0.9), ("q99", 0.99)):
+        each = np.stack([np.quantile(px, q, axis=0) for px in per_episode])
+        want = each.min(0) if q <= 0.5 else each.max(0)
+        np.testing.assert_allclose(np.array(img[key]).ravel(), want, rtol=1e-12)
     # Per-episode stats in the episodes table: the tactile max of each episode, as LeRobot stores it.
     for e, (lo, hi) in zip(eps, [(0, 12), (12, 19), (19, 28)], strict=True):
         np.testing.assert_allclose(e["stats/observation.tactile/max"], src["tactile"][lo:hi].max(0))
