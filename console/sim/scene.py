@@ -25,6 +25,10 @@ HEEL_X = 0.52  # m, heel contact in front of the base centre (reachable band 0.4
 FOOT_LENGTH_RANGE_CM = (15.0, 32.0)
 FOOT_ANGLE_RANGE_DEG = (0.0, 80.0)
 ANKLE_STIFFNESS_RANGE = (5.0, 1000.0)  # Nm/rad
+FOOT_BREADTH_RATIO = 0.376  # foot breadth / foot length, ANSUR II mean (notes/sim.md section 3)
+HEEL_BREADTH_RATIO = 0.269  # heel breadth / foot length, ANSUR II mean
+FOOT_BREADTH_RATIO_RANGE = (0.33, 0.43)  # accepted per participant: ANSUR II mean +-3 SD (SD assumed 0.017)
+FOOT_HEIGHT_SCALE_RANGE = (0.8, 1.2)  # accepted factor on the foot's dorsal heights (assumed: arch/instep spread)
 SHIN_TILT_DEG = 15.0  # the shin leans back from the foot's z axis (ankle a little plantar-flexed)
 
 SOCK_RGB = (0.15, 0.25, 0.75)
@@ -89,7 +93,9 @@ class SceneCondition:
     """One experimental condition of the scene. Validated on construction (UserError naming the field).
 
     ``skin_tone`` is an (r, g, b) triple in 0..1 or a name of ``SKIN_TONES``; ``ankle_stiffness`` Nm/rad
-    is how much the foot pitches about the heel under the sock's pull.
+    is how much the foot pitches about the heel under the sock's pull. ``foot_breadth_ratio`` (breadth
+    / length) and ``foot_height_scale`` (factor on the dorsal heights) fix one person's foot shape;
+    None (the default) lets each trial draw them from the anthropometric spread (variation.py).
     """
 
     foot_length_cm: float = 19.0
@@ -97,6 +103,8 @@ class SceneCondition:
     skin_tone: tuple[float, float, float] | str = "mannequin"
     background: str = "known"
     ankle_stiffness: float = 40.0
+    foot_breadth_ratio: float | None = None
+    foot_height_scale: float | None = None
 
     def __post_init__(self) -> None:
         lo, hi = FOOT_LENGTH_RANGE_CM
@@ -110,6 +118,11 @@ class SceneCondition:
         lo, hi = ANKLE_STIFFNESS_RANGE
         if not isinstance(self.ankle_stiffness, (int, float)) or not lo <= float(self.ankle_stiffness) <= hi:
             raise UserError(f"ankle_stiffness must be within {lo:g}-{hi:g} Nm/rad, got {self.ankle_stiffness!r}")
+        for name, (lo, hi) in (("foot_breadth_ratio", FOOT_BREADTH_RATIO_RANGE),
+                               ("foot_height_scale", FOOT_HEIGHT_SCALE_RANGE)):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= float(v) <= hi):
+                raise UserError(f"{name} must be within {lo:g}-{hi:g} (or None: drawn per trial), got {v!r}")
         if isinstance(self.skin_tone, str):
             if self.skin_tone not in SKIN_TONES:
                 raise UserError(f"skin_tone {self.skin_tone!r} is not one of {', '.join(SKIN_TONES)} or (r, g, b)")
