@@ -16,10 +16,10 @@ Starts the real console (port 0, sim robot on its own clock, the chosen segmente
 
 from __future__ import annotations
 
+import multiprocessing
 import random
 import resource
 import tempfile
-import threading
 import time
 
 import numpy as np
@@ -33,29 +33,46 @@ from console.robot.state import OBJECTS
 from console.robot.teleop import JogCommand, Pattern
 
 
-def connect_fake_client(port: int, stop: threading.Event) -> threading.Thread:
+def _drain_client(port: int, stop) -> None:
     """A minimal viser client: registers with a camera message, then drains what the server sends."""
     import msgspec.msgpack
     import viser
     from viser import _messages
     from websockets.sync.client import connect
 
-    def run() -> None:
-        with connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
-                     max_size=None) as ws:
-            msg = _messages.ViewerCameraMessage(
-                wxyz=(1.0, 0.0, 0.0, 0.0), position=(2.0, -1.0, 1.5), image_height=800, image_width=1280,
-                fov=1.0, near=0.01, far=100.0, look_at=(0.4, 0.0, 0.7), up_direction=(0.0, 0.0, 1.0))
-            ws.send(msgspec.msgpack.encode(msg.as_serializable_dict()))
-            while not stop.is_set():
-                try:
-                    ws.recv(timeout=0.2)
-                except TimeoutError:
-                    pass
+    with connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None) as ws:
+        msg = _messages.ViewerCameraMessage(
+            wxyz=(1.0, 0.0, 0.0, 0.0), position=(2.0, -1.0, 1.5), image_height=800, image_width=1280,
+            fov=1.0, near=0.01, far=100.0, look_at=(0.4, 0.0, 0.7), up_direction=(0.0, 0.0, 1.0))
+        ws.send(msgspec.msgpack.encode(msg.as_serializable_dict()))
+        while not stop.is_set():
+            try:
+                ws.recv(timeout=0.2)
+            except TimeoutError:
+                pass
 
-    thread = threading.Thread(target=run, daemon=True)
-    thread.start()
-    return thread
+
+class FakeBrowser:
+    """A websocket client in its own process, as a browser is: decoding what the server sends must
+    not take the console's interpreter lock, or the bench measures the client, not the console."""
+
+    def __init__(self, port: int):
+        ctx = multiprocessing.get_context("spawn")
+        self._stop = ctx.Event()
+        self._process = ctx.Process(target=_drain_client, args=(port, self._stop), daemon=True)
+        self._process.start()
+
+    def close(self, timeout: float = 5.0) -> None:
+        """Disconnect (the browser tab closes) and wait for the process to end."""
+        self._stop.set()
+        self._process.join(timeout)
+        if self._process.is_alive():
+            self._process.kill()
+            self._process.join(timeout)
+
+
+def connect_fake_client(port: int) -> FakeBrowser:
+    return FakeBrowser(port)
 
 
 def _cpu_s() -> float:
@@ -140,13 +157,13 @@ def run(args) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         app = ConsoleApp(AppOptions(port=0, data=tmp, environment_map=False, **options))
         app.serve(yield_to_control=True)
-        stop = threading.Event()
+        browser = None
         try:
             time.sleep(2.0)  # start-up settles
             cpu0, t0 = _cpu_s(), time.monotonic()
             time.sleep(min(seconds, 5.0))
             idle_cpu = 100.0 * (_cpu_s() - cpu0) / (time.monotonic() - t0)
-            connect_fake_client(app.port, stop)
+            browser = connect_fake_client(app.port)
             _wait(lambda: app.ui.clients, 60, "the client was not admitted")  # its panels are built
             _wait(lambda: app.loop.bus.latest().perception.rgb is not None, 120, "no camera frame")
             prompt_from_truth(app)
@@ -164,7 +181,8 @@ def run(args) -> dict:
                 start_message = app.loop.bus.latest().message
                 app.loop.post(I.Stop(None, "bench done"))
         finally:
-            stop.set()
+            if browser is not None:
+                browser.close()
             app.close()
     t = teleop["stats"]
     out = {

@@ -11,9 +11,10 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from console.control import intents as I
-from console.control.modes import Autonomy, Homing, Teleop
+from console.control.modes import Autonomy, Hold, Homing, Teleop
 from console.control.modes.autonomy import AutonomyLimits
-from console.control.snapshot import Mode
+from console.control.outcome import EndReason, RunEnd
+from console.control.snapshot import Mode, TickRecord
 from console.errors import UserError
 from console.perception.prompts import PromptSet
 from console.robot.state import OBJECTS, Phase, RobotState
@@ -21,6 +22,22 @@ from console.trials.study import TrialContext
 
 if TYPE_CHECKING:
     from console.control.loop import ControlLoop
+
+
+def serve_stop(loop: ControlLoop, intent: I.Stop | I.EStop, t_posted: float) -> None:
+    """Hold now (not at the next tick); an e-stop also latches and ends the recording."""
+    loop.robot.hold()
+    now = loop.clock()
+    loop.q_target = None  # re-anchored to the measured angles at the next read
+    if isinstance(intent, I.EStop):
+        loop.estop = True
+        loop.switch(Hold(Mode.ESTOP), RunEnd(EndReason.ESTOP))
+        loop.message = "E-STOP latched: clear it to move again"
+        loop.finish_recording()
+    elif not loop.estop:
+        loop.hold(f"stopped: {intent.reason}", RunEnd(EndReason.ABORTED, intent.reason))
+    loop.tick_log.append(TickRecord(loop.tick, now, now, loop.mode.kind.value, True,
+                                    event=type(intent).__name__, t_posted=t_posted))
 
 
 def motion_refused(loop: ControlLoop) -> str | None:

@@ -23,7 +23,7 @@ import numpy as np
 
 from console.control import intents as I
 from console.control.camera_feed import CameraFeed
-from console.control.handlers import HANDLERS, start_refusal
+from console.control.handlers import HANDLERS, serve_stop, start_refusal
 from console.control.intents import Posted
 from console.control.modes import Autonomy, ControlMode, Hold, Homing, TickInput
 from console.control.outcome import EndReason, RunEnd, SafetyRule, Trip, Tripped
@@ -33,6 +33,7 @@ from console.control.recording import RecordingSession
 from console.control.roles import Roles
 from console.control.safety import SafetySupervisor
 from console.control.snapshot import Mode, Snapshot, SnapshotBus, TickRecord
+from console.control.stops import StopInbox
 from console.control.timer import LoopTimer
 from console.errors import UserError
 from console.perception.prompts import PromptSet
@@ -71,10 +72,7 @@ class ControlLoop:
         self.recording = RecordingSession(recorder, list(model.joint_names), model.arm_indices, image_size)
         self.home = model.pose("dressing_home")
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
-        self._stop_lock = threading.Lock()
-        self._pending_stops: list[tuple[float, I.Stop | I.EStop]] = []
-        self._last_stop_t = -float("inf")  # motion intents queued before this are dropped
-        self._wake = threading.Event()
+        self.stops = StopInbox()
         self._halt = threading.Event()
         self._thread: threading.Thread | None = None
         self.tick = 0
@@ -107,9 +105,7 @@ class ControlLoop:
         if not isinstance(intent, I.ANYONE) and not self.roles.is_controller(intent.client_id):
             return Posted(False, "you are observing: request control first")
         if isinstance(intent, I.IMMEDIATE):
-            with self._stop_lock:
-                self._pending_stops.append((self.clock(), intent))
-            self._wake.set()
+            self.stops.put(self.clock(), intent)
         else:
             self._queue.put((self.clock(), intent))
         return Posted(True)
@@ -126,7 +122,7 @@ class ControlLoop:
     def stop(self, timeout: float = 2.0) -> None:
         """Stop ticking (the robot holds its last target), finish the recording, stop perception."""
         self._halt.set()
-        self._wake.set()
+        self.stops.wake()
         if self._thread is not None:
             self._thread.join(timeout)
             self._thread = None
@@ -141,14 +137,7 @@ class ControlLoop:
 
     def _run(self) -> None:
         while not self._halt.is_set():
-            deadline = self.timer.next_deadline()
-            while True:  # wait for the deadline, serving stops the moment they arrive
-                remaining = deadline - self.clock()
-                if remaining <= 0 or self._halt.is_set():
-                    break
-                if self._wake.wait(remaining):
-                    self._wake.clear()
-                    self._serve_stops()
+            self.stops.sleep_until(self.timer.next_deadline(), self.clock, self._serve_stops, self._halt)
             if self._halt.is_set():
                 break
             try:
@@ -192,22 +181,8 @@ class ControlLoop:
         return snap
 
     def _serve_stops(self) -> None:
-        with self._stop_lock:
-            stops, self._pending_stops = self._pending_stops, []
-        for t_posted, intent in stops:
-            self._last_stop_t = max(self._last_stop_t, t_posted)
-            self.robot.hold()
-            now = self.clock()
-            self.q_target = None  # re-anchored to the measured angles at the next read
-            if isinstance(intent, I.EStop):
-                self.estop = True
-                self.switch(Hold(Mode.ESTOP), RunEnd(EndReason.ESTOP))
-                self.message = "E-STOP latched: clear it to move again"
-                self.finish_recording()
-            elif not self.estop:
-                self.hold(f"stopped: {intent.reason}", RunEnd(EndReason.ABORTED, intent.reason))
-            self.tick_log.append(TickRecord(self.tick, now, now, self.mode.kind.value, True,
-                                            event=type(intent).__name__, t_posted=t_posted))
+        for t_posted, intent in self.stops.take():
+            serve_stop(self, intent, t_posted)
 
     def _drain(self, state: RobotState) -> None:
         while True:
@@ -215,7 +190,7 @@ class ControlLoop:
                 t_posted, intent = self._queue.get_nowait()
             except queue.Empty:
                 return
-            if isinstance(intent, I.MOTION) and t_posted <= self._last_stop_t:
+            if isinstance(intent, I.MOTION) and t_posted <= self.stops.last_t:
                 continue  # asked for before the stop: a stop cancels what was queued, not just what runs
             try:
                 HANDLERS[type(intent)](self, intent, state)
@@ -240,9 +215,7 @@ class ControlLoop:
         if self.skip_command:
             self.skip_command = False
             return True
-        with self._stop_lock:
-            stop_pending = bool(self._pending_stops)
-        if stop_pending:
+        if self.stops.pending():
             self._serve_stops()
             target = None
         if target is not None:

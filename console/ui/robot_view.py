@@ -170,8 +170,10 @@ class RobotView:
                 continue
             self._last[i] = value
             T = j.origin @ joint_motion(j.kind, j.axis, value)
-            j.frame.wxyz = wxyz_from_matrix(T[:3, :3])
-            j.frame.position = T[:3, 3]
+            if j.kind == "prismatic":  # a shift along the axis: the rotation stays the origin's
+                j.frame.position = T[:3, 3]
+            else:  # a rotation about an axis through the origin: the position stays the origin's
+                j.frame.wxyz = wxyz_from_matrix(T[:3, :3])
             sent += 1
         return sent
 

@@ -7,6 +7,7 @@ Scene changes go to the loop as a ``ResetScene`` intent: only the control thread
 
 from __future__ import annotations
 
+import numpy as np
 import trimesh
 import viser
 
@@ -33,6 +34,7 @@ class SceneView3D:
         self.target = target
         self.view_source = view_source  # () -> console.sim.robot.SceneView | None
         self._nodes: dict[str, tuple[viser.MeshHandle, tuple]] = {}
+        self._poses: dict[str, tuple[bytes, tuple[float, ...]]] = {}  # last pose and size sent, per node
         self.label = target.scene.add_label("/scene/label", "", position=(0.55, -0.25, 0.75))
 
     def _shape(self, name: str, shape, opacity: float | None = None) -> None:
@@ -47,11 +49,15 @@ class SceneView3D:
                 opacity=opacity, side="double" if shape.kind in ("tube", "ellipsoid_open") else "front",
                 cast_shadow=False, receive_shadow=False)
             self._nodes[name] = node = (handle, key)
+            self._poses.pop(name, None)  # a new node starts at the origin
         handle = node[0]
         T = shape.T_world_shape
-        handle.wxyz = wxyz_from_matrix(T)
-        handle.position = T[:3, 3]
-        handle.scale = tuple(float(s) for s in shape.size)
+        pose = (np.asarray(T, np.float64).tobytes(), tuple(float(s) for s in shape.size))
+        if self._poses.get(name) != pose:  # most of the scene stands still between frames
+            self._poses[name] = pose
+            handle.wxyz = wxyz_from_matrix(T)
+            handle.position = T[:3, 3]
+            handle.scale = pose[1]
         if not handle.visible:
             handle.visible = True
 

@@ -7,7 +7,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import threading
 import time
 
 import numpy as np
@@ -87,16 +86,15 @@ def test_corrupted_checkpoint_is_refused_and_the_console_keeps_serving(console_f
     assert app.loop.bus.wait_newer(tick + 3, timeout=2.0).tick > tick, "the loop still runs"
 
 
-def _fake_browser(port: int, stop: threading.Event) -> threading.Thread:
+def _fake_browser(port: int):
     from benchmarks.loop import connect_fake_client
 
-    return connect_fake_client(port, stop)
+    return connect_fake_client(port)
 
 
 def test_browser_closing_mid_teleop_holds(console_factory):
     app = console_factory(policy=None)
-    stop = threading.Event()
-    thread = _fake_browser(app.port, stop)
+    browser = _fake_browser(app.port)
     deadline = time.monotonic() + 20
     while app.roles.controller is None:
         assert time.monotonic() < deadline
@@ -109,8 +107,7 @@ def test_browser_closing_mid_teleop_holds(console_factory):
         time.sleep(0.05)
     # Keep jogging from the controlling client while its browser goes away.
     assert app.loop.bus.latest().mode == Mode.TELEOP
-    stop.set()
-    thread.join(5)
+    browser.close()
     deadline = time.monotonic() + 10
     while app.roles.controller == me or app.loop.bus.latest().mode != Mode.HOLD:
         assert time.monotonic() < deadline, "the robot kept teleoperating after its browser closed"
@@ -122,9 +119,9 @@ def test_browser_closing_mid_teleop_holds(console_factory):
 
 def test_two_browsers_fighting_for_control(console_factory):
     app = console_factory(policy=None)
-    stops = [threading.Event(), threading.Event()]
-    for n, s in enumerate(stops, start=1):
-        _fake_browser(app.port, s)
+    browsers = []
+    for n in (1, 2):
+        browsers.append(_fake_browser(app.port))
         deadline = time.monotonic() + 30
         while len(app.ui.clients) < n:  # the first is admitted before the second connects
             assert time.monotonic() < deadline
@@ -137,8 +134,8 @@ def test_two_browsers_fighting_for_control(console_factory):
     assert app.roles.grant(first, second)
     assert app.loop.post(I.Jog(second, jog_command(), pattern())).ok
     assert not app.loop.post(I.Jog(first, jog_command(), pattern())).ok, "the old controller is now refused"
-    for s in stops:
-        s.set()
+    for browser in browsers:
+        browser.close()
 
 
 def jog_command():
