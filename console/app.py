@@ -101,8 +101,14 @@ def load_runner(name: str):
     """A PolicyRunner for a checkpoint ('shipped' or a path); UserError when it cannot be loaded.
 
     The runner carries ``name`` (the file name) and ``sha256`` (hex digest of the file's bytes, computed
-    once here): the study log records both for every trial it runs."""
+    once here): the study log records both for every trial it runs. ``lerobot:DIR`` (or ``console:CKPT``)
+    is a policy in a worker process instead, answering within one tick or holding the run."""
     import hashlib
+
+    if name.startswith(("lerobot:", "console:")):
+        from console.baselines.client import worker_policy
+
+        return worker_policy(name)
 
     from console.policy.checkpoint import load_checkpoint, resolve_checkpoint
     from console.policy.runner import PolicyRunner

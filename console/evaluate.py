@@ -24,6 +24,7 @@ from console.policy.runner import PolicyObservation
 from console.robot.state import Phase, SceneTruth
 
 DT = 0.05
+WORKER_STEP_TIMEOUT_S = 120.0  # evaluation is not real time: a CPU ACT chunk takes about a second
 
 
 class PolicyController:
@@ -68,9 +69,14 @@ def policy_factory(name: str, segmenter: str, model):
         from console.sim.expert import expert_controller_factory
 
         return expert_controller_factory(model)
-    from console.app import load_runner
+    if name.startswith(("lerobot:", "console:")):  # a worker process; the lockstep sim waits for its answer
+        from console.baselines.client import worker_policy
 
-    runner = load_runner(name)
+        runner = worker_policy(name, step_timeout_s=WORKER_STEP_TIMEOUT_S)
+    else:
+        from console.app import load_runner
+
+        runner = load_runner(name)
     return lambda: PolicyController(runner, model, segmenter)
 
 

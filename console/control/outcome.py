@@ -34,8 +34,12 @@ class SafetyRule(str, Enum):
     """No new mask for too long during an autonomous run."""
     PERCEPTION_ERROR = "perception_error"
     """A segmenter or depth backend failed during an autonomous run."""
+    POLICY_FAILURE = "policy_failure"
+    """The policy gave no target: its worker process died, answered late or with the wrong shape."""
     RECORDING_FAILED = "recording_failed"
     """The episode being written failed (disk full) while the robot was moving."""
+    ROBOT_LINK = "robot_link"
+    """A real robot's joint states or camera went stale, or its connection was lost (``RobotState.fault``)."""
 
     @property
     def is_force(self) -> bool:

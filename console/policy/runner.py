@@ -39,6 +39,11 @@ class PolicyOutput:
     latency_ms: float  # wall time of this step (preparation + network)
 
 
+class PolicyFailure(Exception):
+    """A policy could not give this tick's target (a worker process died, answered later than one tick
+    or with the wrong shape): the autonomy mode holds and latches a fault with this message."""
+
+
 class Policy(Protocol):
     """What the control loop runs: ``PolicyRunner``, or any controller with the same three members."""
 
@@ -48,7 +53,7 @@ class Policy(Protocol):
         """Forget the recurrent state: a new run starts."""
 
     def step(self, obs: PolicyObservation) -> PolicyOutput:
-        """The next arm target for this tick's observation."""
+        """The next arm target for this tick's observation; ``PolicyFailure`` when there is none."""
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import numpy as np
 from console.control.modes.base import ControlMode, TickInput
 from console.control.outcome import EndReason, RunEnd, SafetyRule, Trip, Tripped
 from console.control.snapshot import Mode
-from console.policy.runner import Policy, PolicyObservation
+from console.policy.runner import Policy, PolicyFailure, PolicyObservation
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,10 @@ class Autonomy(ControlMode):
         obs = PolicyObservation(masked_depth=p.masked_depth, masks=p.masks, rgb=seen.rgb,
                                 q_arm=state.q[idx], tau_arm=state.tau[idx], tactile=state.tactile)
         t0 = time.perf_counter()
-        out = self.policy.step(obs)
+        try:
+            out = self.policy.step(obs)
+        except PolicyFailure as err:
+            raise Tripped(Trip(SafetyRule.POLICY_FAILURE, str(err))) from None
         self.policy_ms = (time.perf_counter() - t0) * 1e3
         self.keypoints_now, self.keypoints_next = out.keypoints_now, out.keypoints_next
         proposal = tick.q_last.copy()
