@@ -49,6 +49,10 @@ class AppOptions:
     sam2_model: str = "facebook/sam2.1-hiera-tiny"
     dam_model: str = "depth-anything/Depth-Anything-V2-Small-hf"
     camera: str | None = None
+    ros_transport: str = "rosbridge"  # --robot ros: rosbridge (ROS 1/2 via rosbridge_server) or dds (ROS 2)
+    ros_url: str | None = None  # ws://HOST:9090 (rosbridge) or dds://DOMAIN; None: the transport's default
+    robot_profile: str = "torobo"  # a shipped profile's name or a TOML file
+    read_only: bool = False  # --robot ros: connect, show and record, never publish a command
     passcode: str | None = None
     study_observers: bool = False  # observers may also download the report and read participant details
     config: ConsoleConfig = field(default_factory=ConsoleConfig)
@@ -77,14 +81,34 @@ def check_port_free(host: str, port: int) -> None:
 
 
 def build_robot(options: AppOptions, model: RobotModel, camera_size: tuple[int, int]):
+    if options.robot == "ros":
+        return build_ros_robot(options, model, camera_size[0])
     if options.robot != "sim":
-        raise UserError(f"unknown robot backend {options.robot!r}: only 'sim' is available here")
+        raise UserError(f"unknown robot backend {options.robot!r} (choose sim or ros)")
+    if options.read_only:
+        raise UserError("--read-only is for the real robot (--robot ros)")
     from console.sim.robot import SimRobot
     from console.sim.scene import SceneCondition
     from console.sim.world import DressingWorld
 
     world = DressingWorld(model, SceneCondition(), seed=0)
     return SimRobot(model, world=world, camera_size=camera_size, realtime=True, camera_process=True)
+
+
+def build_ros_robot(options: AppOptions, model: RobotModel, camera_width: int):
+    """The ROS robot by its profile over the chosen transport, connected (bounded) or a UserError."""
+    if options.depth == "sim" or options.segmenter == "oracle":
+        raise UserError("--robot ros needs --depth dam and a segmenter other than oracle: the sim's depth and "
+                        "object ids exist only in the simulator")
+    if options.camera is not None:
+        raise UserError("--robot ros uses the robot's head camera (the profile's camera topic), not --camera")
+    from console.robot.ros.profile import load_profile
+    from console.robot.ros.robot import RosRobot
+    from console.robot.ros.transport import make_transport
+
+    profile = load_profile(options.robot_profile)
+    transport = make_transport(options.ros_transport, options.ros_url)
+    return RosRobot(model, profile, transport, read_only=options.read_only, camera_width=camera_width).connect()
 
 
 def build_pipeline(options: AppOptions) -> PerceptionPipeline:
@@ -184,7 +208,12 @@ class ConsoleApp:
         w = self.config.camera.width
         self.camera_size = (w, w * 3 // 4)
         self.robot = build_robot(options, self.model, self.camera_size)
-        self.pipeline = build_pipeline(options)
+        self.camera_size = getattr(self.robot, "camera_size", self.camera_size)  # a real camera's aspect
+        try:
+            self.pipeline = build_pipeline(options)
+        except BaseException:
+            self.robot.close()  # a connected robot must not outlive a console that failed to start
+            raise
         policy, self.policy_note = initial_policy(options.policy)  # then the loop's: read ``loop.policy``
         self.roles = Roles()
         dt = 1.0 / self.config.loop.rate_hz
@@ -226,7 +255,9 @@ class ConsoleApp:
         import console
 
         return {
-            "robot": f"{self.options.robot} ({self.model.urdf_path.name}, {self.model.n} joints)",
+            "robot": f"{self.options.robot} ({self.model.urdf_path.name}, {self.model.n} joints)" + (
+                f", {self.options.ros_transport} {self.robot.transport.url}, profile {self.robot.profile.name}"
+                f"{', read-only' if self.options.read_only else ''}" if self.options.robot == "ros" else ""),
             "segmenter": self.options.segmenter, "depth": self.options.depth,
             "policy": self.policy_note,
             "camera": self.options.camera or f"sim head camera {self.camera_size[0]}x{self.camera_size[1]} px",
@@ -249,13 +280,19 @@ class ConsoleApp:
     def trial_banner(self) -> str | None:
         return self.study.banner()
 
+    def camera_intrinsics(self, width: int, height: int) -> np.ndarray:
+        """The robot's own camera calibration (a ROS CameraInfo) when it has one, else the model's pinhole."""
+        own = getattr(self.robot, "camera_intrinsics", None)
+        K = own(width, height) if own is not None else None
+        return K if K is not None else self.model.camera_intrinsics(width, height)
+
     def keypoints_3d(self, snap) -> tuple[np.ndarray, np.ndarray] | None:
         """Keypoints lifted into the world along their camera rays, at the metric depth of the pixel."""
         a, p = snap.autonomy, snap.perception
         if a.keypoints_now is None or p.depth_m is None:
             return None
         h, w = p.depth_m.shape
-        K = self.model.camera_intrinsics(w, h)
+        K = self.camera_intrinsics(w, h)
         T = self.model.camera_pose(snap.q)
 
         def lift(kp: np.ndarray) -> np.ndarray:
@@ -315,6 +352,8 @@ def options_from_args(args) -> AppOptions:
     return AppOptions(host=args.host, port=args.port, urdf=args.urdf, robot=args.robot, data=Path(args.data),
                       policy=args.policy, segmenter=args.segmenter, depth=args.depth, sam2_model=args.sam2_model,
                       dam_model=args.dam_model, camera=args.camera, passcode=args.passcode,
+                      ros_transport=args.ros_transport, ros_url=args.ros_url, robot_profile=args.robot_profile,
+                      read_only=args.read_only,
                       study_observers=bool(getattr(args, "study_observers", False)),
                       config=load_config(args.config))
 

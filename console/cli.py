@@ -37,7 +37,14 @@ def build_parser() -> argparse.ArgumentParser:
     # --- serve ------------------------------------------------------------------------------
     s = sub.add_parser("serve", help="start the operator console")
     s.set_defaults(module="console.app")
-    s.add_argument("--robot", default="sim", choices=["sim"], help="robot backend")
+    s.add_argument("--robot", default="sim", choices=["sim", "ros"], help="robot backend")
+    s.add_argument("--ros-transport", default="rosbridge", choices=["rosbridge", "dds"],
+                   help="--robot ros: rosbridge (the robot runs rosbridge_server; ROS 1 or 2) or dds (ROS 2 directly)")
+    s.add_argument("--ros-url", default=None,
+                   help="--robot ros: ws://HOST:9090 (rosbridge) or dds://DOMAIN (dds, default $ROS_DOMAIN_ID or 0)")
+    s.add_argument("--robot-profile", default="torobo", help="--robot ros: 'torobo' or a TOML robot profile")
+    s.add_argument("--read-only", action="store_true",
+                   help="--robot ros: connect, show and record, never publish a command")
     s.add_argument("--host", default="127.0.0.1")
     s.add_argument("--port", type=int, default=8080)
     s.add_argument("--urdf", default=None, help="a manufacturer URDF (same joint names) instead of ours")

@@ -153,6 +153,8 @@ class ControlLoop:
         t0 = self.timer.start_tick()
         state = self.robot.read()
         self.last_truth = state.truth
+        if state.fault is not None and self.fault is None:  # latched like any trip; re-latched while it lasts
+            self.trip(Trip(SafetyRule.ROBOT_LINK, state.fault))
         if self.q_target is None:
             self.q_target = state.q.copy()
         self.timer.section("read")

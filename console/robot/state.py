@@ -69,3 +69,4 @@ class RobotState:
     tactile: np.ndarray  # (2,) N, left and right thumb-tip FSR
     rgb: np.ndarray | None = None  # (H, W, 3) uint8 head-camera image, when the backend has one
     truth: SceneTruth | None = None
+    fault: str | None = None  # a real backend's link problem (stale joint states, camera stopped, connection lost)

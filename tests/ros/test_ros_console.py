@@ -1,0 +1,125 @@
+"""The console on the ROS robot backend against a stand-in robot on loopback, with each transport.
+
+Jogs are posted as the UI posts them (the browser path has its own test in tests/e2e); ticks are
+counted, never timed.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+
+import numpy as np
+import pytest
+
+from console.control import intents as I
+from console.control.outcome import SafetyRule
+from console.control.snapshot import Mode
+from tests.integration.conftest import jog
+from tests.ros.conftest import wait_ticks
+
+TRANSPORTS = ["dds", "rosbridge"]
+ARM = [f"left_arm/joint_{i}" for i in range(1, 8)]
+
+
+def _arm(q: dict) -> np.ndarray:
+    return np.array([q[n] for n in ARM])
+
+
+def _jog_for(loop, ticks: int, d=(0.0, 0.0, 0.004)) -> None:
+    end = loop.tick + ticks
+    while loop.tick < end:
+        jog(loop, d)
+        wait_ticks(loop, 1)
+
+
+@pytest.mark.parametrize("transport", TRANSPORTS)
+def test_jog_moves_the_robot_and_stop_holds_within_one_tick(ros_peer, ros_console, transport):
+    peer = ros_peer(transport)
+    app = ros_console(peer)
+    assert app.camera_size == (192, 144), "the console's image keeps the robot camera's 4:3 aspect"
+    before = _arm(peer.status()["q"])
+    _jog_for(app.loop, 20)
+    assert app.loop.bus.latest().mode == Mode.TELEOP
+    wait_ticks(app.loop, 4)
+    moved = _arm(peer.status()["q"])
+    assert np.abs(moved - before).max() > 0.01, "the jog moved the robot's arm joints"
+    snap = app.loop.bus.latest()
+    assert np.abs(_arm(dict(zip(app.model.joint_names, snap.q, strict=True))) - moved).max() < 0.05, \
+        "the console shows the angles the robot reports"
+
+    jog(app.loop, (0.0, 0.0, 0.004))
+    app.loop.post(I.Stop(None, "test stop"))
+    deadline = time.monotonic() + 10
+    while not (stops := [r for r in list(app.loop.tick_log) if r.event == "Stop"]):
+        assert time.monotonic() < deadline
+        time.sleep(0.005)
+    k = stops[0].tick
+    wait_ticks(app.loop, 3)
+    after = [r for r in list(app.loop.tick_log) if r.tick >= k and r.event is None]
+    assert after and all(r.held for r in after), "every tick from the one after the STOP holds"
+    assert app.loop.bus.latest().mode == Mode.HOLD
+    held = _arm(peer.status()["target"])
+    sent = peer.commands()
+    wait_ticks(app.loop, 6)
+    assert peer.commands() > sent, "holding still streams the hold target"
+    assert np.array_equal(_arm(peer.status()["target"]), held), "after the STOP the target never changes"
+
+
+@pytest.mark.parametrize("transport", TRANSPORTS)
+def test_killing_the_robot_faults_and_holds_within_three_ticks(ros_peer, ros_console, transport):
+    peer = ros_peer(transport)
+    app = ros_console(peer)
+    _jog_for(app.loop, 5)
+    assert app.loop.bus.latest().mode == Mode.TELEOP
+    peer.kill()
+    deadline = time.monotonic() + 20
+    while (fault := app.loop.fault) is None:
+        jog(app.loop, (0.0, 0.0, 0.004))  # the operator keeps jogging
+        assert time.monotonic() < deadline, "killing the robot raised no fault"
+        time.sleep(0.01)
+    assert fault.rule == SafetyRule.ROBOT_LINK
+    tick, stale_ticks, why = app.robot.faults[0]
+    assert stale_ticks <= 3, f"faulted {stale_ticks} ticks after the last joint state ({why})"
+    if transport == "dds":  # no connection to lose: staleness itself, counted in ticks
+        assert re.search(r"no joint state on /torobo/joint_states for 3 ticks", str(fault)), fault
+    else:
+        assert "connection to the robot" in str(fault) and "lost" in str(fault)
+    wait_ticks(app.loop, 1)
+    assert app.loop.bus.latest().mode == Mode.HOLD
+    sent = app.robot.published
+    for _ in range(5):
+        jog(app.loop, (0.0, 0.0, 0.004))
+        wait_ticks(app.loop, 1)
+    assert app.robot.published == sent, "nothing is sent to a robot whose state is stale"
+    assert app.loop.bus.latest().mode == Mode.HOLD
+    assert app.loop.fault is not None, "the fault stays latched"
+
+
+@pytest.mark.parametrize("transport", TRANSPORTS)
+def test_read_only_never_publishes(ros_peer, ros_console, transport, tmp_path):
+    peer = ros_peer(transport)
+    app = ros_console(peer, read_only=True)
+    app.loop.post(I.StartRecording(None, I.DemoContext(operator="test"), auto_stop_ticks=0))
+    _jog_for(app.loop, 15)
+    app.loop.post(I.Stop(None, "test stop"))
+    app.loop.post(I.StopRecording(None))
+    wait_ticks(app.loop, 10)
+    status = peer.status()
+    assert sum(status["commands"].values()) == 0, "a read-only console sent commands"
+    assert sum(status["publishers"].values()) == 0, "a read-only console advertised a command topic"
+    assert app.robot.published == 0
+    snap = app.loop.bus.latest()
+    shown = dict(zip(app.model.joint_names, snap.q, strict=True))
+    assert np.abs(_arm(shown) - _arm(status["q"])).max() < 1e-3, "it shows what the robot reports"
+    assert snap.tactile.tolist() == [1.5, 2.5], "thumb forces through the profile's index map"
+    app.loop.recorder.wait()
+    from console.data.episodes import list_episodes, open_episode
+
+    done = list_episodes(app.data_root / "demos").complete
+    assert len(done) == 1, "the read-only console records"
+    with open_episode(done[0]) as ep:
+        assert ep.num_frames >= 10
+        frame = ep.frame(ep.num_frames - 1)
+    assert frame.rgb.shape == (144, 192, 3) and frame.rgb.any(), "the robot's camera is recorded"
+    assert frame.tactile.tolist() == [1.5, 2.5]
