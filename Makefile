@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install -q --upgrade pip
 	# torch first, pinned, so pip takes the local CPU build and never a CUDA one.
 	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e '.[models,test,ros]'
+	$(BIN)/pip install -q -e '.[models,test,cluster,ros]'
 	touch $(STAMP)
 
 run: $(STAMP)

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 from console.errors import UserError
 
-BENCHES = ("loop", "sim", "perception", "policy", "stream")
+BENCHES = ("loop", "sim", "perception", "policy", "stream", "evaluate")
 
 
 def float_list(text: str) -> list[float]:
@@ -85,12 +85,20 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("evaluate", help="closed-loop success rates in the simulator")
     e.set_defaults(module="console.evaluate")
     e.add_argument("--policy", required=True, help="'expert', 'shipped' or a checkpoint file")
-    e.add_argument("--trials", type=int, default=2, help="trials (seeds) per condition")
+    e.add_argument("--trials", type=int, default=None,
+                   help="trials (seeds) per condition (default 2), or per background group with --cohort (default 5)")
     e.add_argument("--foot-lengths", type=float_list, default=[19.0])
     e.add_argument("--angles", type=float_list, default=[30.0, 40.0, 50.0])
     e.add_argument("--backgrounds", type=str_list, default=["known"])
+    e.add_argument("--cohort", default=None, help="a simulated cohort ('paper': 10 participants, known and "
+                   "unknown backgrounds) instead of the grid of --foot-lengths/--angles/--backgrounds")
     e.add_argument("--segmenter", default="oracle", choices=["builtin", "oracle"])
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--ticks", type=int, default=300, help="control ticks per episode (the paper's 300)")
+    e.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores; 1: this process)")
+    e.add_argument("--ray", default=None, metavar="ADDRESS",
+                   help="run the episodes on a Ray cluster ('local' starts one here; needs the 'cluster' extra)")
+    e.add_argument("--out", default=None, help="folder for the paper's tables (markdown, CSV, PNG)")
     e.add_argument("--json", action="store_true")
 
     # --- report / export --------------------------------------------------------------------
@@ -117,6 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--depth", choices=["sim", "dam"], help="loop: the depth backend")
     b.add_argument("--dam-model", help="loop: Depth Anything hub id or local folder")
     b.add_argument("--policy", help="loop: checkpoint to run autonomously (default: shipped)")
+    b.add_argument("--workers", type=int, default=2, help="evaluate: the parallel run's worker processes")
+    b.add_argument("--episodes", type=int, default=4, help="evaluate: episodes per measured run")
     return p
 
 

@@ -1,8 +1,12 @@
-"""Closed-loop evaluation in the sim: run a controller over a grid of conditions and judge each episode.
+"""Closed-loop evaluation in the sim: run a controller over a list of episode specs and judge each one.
 
 A controller is any object with ``reset(condition, seed)`` and ``act(observation) -> q_target (n,)``;
 an optional ``needs_images = False`` attribute skips rendering (the expert and the judge need no
 pixels), which makes a 144-episode grid take seconds instead of minutes.
+
+An evaluation is a list of ``EpisodeSpec`` (condition, seed, optional participant); each spec is run by
+``run_spec`` on a world reset from that spec alone, so a spec's result does not depend on which
+process runs it or what ran before (the wiring runs specs in worker processes or on Ray).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from console.robot.state import Phase
 from console.sim.judge import EPISODE_TICKS, Judge, JudgeResult
 from console.sim.render import image_height
 from console.sim.scene import SceneCondition, expand_backgrounds
@@ -41,10 +46,23 @@ class SimObservation:
 
 
 @dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode to run: the condition, its seed and, in a cohort, who and which background group."""
+
+    condition: SceneCondition
+    seed: int
+    participant_id: str | None = None
+    background_group: str | None = None  # "known" | "unknown" (None: from the background's name)
+
+
+@dataclass(frozen=True)
 class EpisodeResult:
     condition: SceneCondition
     seed: int
     judge: JudgeResult
+    participant_id: str | None = None
+    background_group: str | None = None
+    ticks_to_dress: int | None = None  # the first tick the sock reached the ankle (phase DONE)
 
 
 @dataclass(frozen=True)
@@ -94,16 +112,31 @@ def observe(world: DressingWorld, step: WorldStep, image_width: int | None) -> S
                           step.thumbs, step.T_world_foot, step)
 
 
-def run_episode(world: DressingWorld, controller, condition: SceneCondition, seed: int,
-                ticks: int = EPISODE_TICKS, image_width: int | None = None) -> JudgeResult:
-    """One closed-loop episode of ``ticks`` control ticks, judged."""
-    step = world.reset(condition, seed)
-    controller.reset(condition, seed)
+def specs_grid(conditions: Iterable[SceneCondition], trials: int, seed: int = 0) -> list[EpisodeSpec]:
+    """``trials`` seeds per condition (seed, seed + 1, ...), condition by condition."""
+    return [EpisodeSpec(cond, seed + k) for cond in conditions for k in range(trials)]
+
+
+def run_spec(world: DressingWorld, controller, spec: EpisodeSpec, ticks: int = EPISODE_TICKS,
+             image_width: int | None = None) -> EpisodeResult:
+    """One closed-loop episode of ``ticks`` control ticks from a freshly reset world, judged."""
+    step = world.reset(spec.condition, spec.seed)
+    controller.reset(spec.condition, spec.seed)
     judge = Judge(ticks)
+    dressed_at = None
     for _ in range(ticks):
         step = world.step(controller.act(observe(world, step, image_width)))
         judge.observe(step)
-    return judge.result()
+        if dressed_at is None and step.sock.phase == Phase.DONE:
+            dressed_at = step.tick
+    return EpisodeResult(spec.condition, spec.seed, judge.result(), spec.participant_id, spec.background_group,
+                         dressed_at)
+
+
+def run_episode(world: DressingWorld, controller, condition: SceneCondition, seed: int,
+                ticks: int = EPISODE_TICKS, image_width: int | None = None) -> JudgeResult:
+    """One closed-loop episode of ``ticks`` control ticks, judged."""
+    return run_spec(world, controller, EpisodeSpec(condition, seed), ticks, image_width).judge
 
 
 def evaluate(controller_factory: Callable[[], object], conditions: list[SceneCondition], trials: int = 2,
@@ -118,12 +151,10 @@ def evaluate(controller_factory: Callable[[], object], conditions: list[SceneCon
     controller = controller_factory()
     width = image_width if getattr(controller, "needs_images", True) else None
     world = DressingWorld(model, conditions[0] if conditions else SceneCondition(), seed)
+    specs = specs_grid(conditions, trials, seed)
     out: list[EpisodeResult] = []
-    total = len(conditions) * trials
-    for cond in conditions:
-        for k in range(trials):
-            res = EpisodeResult(cond, seed + k, run_episode(world, controller, cond, seed + k, ticks, width))
-            out.append(res)
-            if progress is not None:
-                progress(len(out), total, res)
+    for spec in specs:
+        out.append(run_spec(world, controller, spec, ticks, width))
+        if progress is not None:
+            progress(len(out), len(specs), out[-1])
     return EvaluationResult(tuple(out))

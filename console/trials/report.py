@@ -66,7 +66,7 @@ def _rate_row(trials: list[Trial]) -> Rate:
     return wilson(sum(t.outcome.dress_success for t in trials), len(trials))
 
 
-def _rate_json(r: Rate) -> dict:
+def rate_json(r: Rate) -> dict:
     return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(r).items()}
 
 
@@ -79,7 +79,7 @@ def _rate_from(row: dict) -> Rate:
     )
 
 
-def _cell(r: Rate) -> str:
+def rate_cell(r: Rate) -> str:
     if r.trials == 0:
         return "-"
     return f"{r.successes}/{r.trials} ({100 * r.rate:.0f}%, {100 * r.ci_low:.0f}-{100 * r.ci_high:.0f})"
@@ -102,7 +102,7 @@ def success_by_method_background(trials: list[Trial]) -> list[dict]:
                     {
                         "method": method,
                         "background": bg,
-                        **_rate_json(r),
+                        **rate_json(r),
                         "insert_successes": ins.successes,
                         "insert_rate": ins.rate,
                     }
@@ -121,7 +121,7 @@ def success_by_foot_size(trials: list[Trial], feet: dict[str, float]) -> list[di
                 {
                     "foot_bin": label,
                     "method": method,
-                    **_rate_json(_rate_row(sel)),
+                    **rate_json(_rate_row(sel)),
                     "participants": len({t.participant_id for t in sel}),
                 }
             )
@@ -157,7 +157,7 @@ def ablation_table(trials: list[Trial]) -> list[dict]:
     for name, sel in groups:
         dress = _rate_row(sel)
         ins = wilson(sum(t.outcome.insert_success for t in sel), len(sel))
-        rows.append({"variant": name, "dress": _rate_json(dress), "insert": _rate_json(ins)})
+        rows.append({"variant": name, "dress": rate_json(dress), "insert": rate_json(ins)})
     return rows
 
 
@@ -195,17 +195,17 @@ def compare_methods(trials: list[Trial], participants: list[Participant], a: str
 
 
 # -- output --------------------------------------------------------------------------------------
-def _md_table(header: list[str], rows: list[list]) -> str:
+def md_table(header: list[str], rows: list[list]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return "\n".join(lines)
 
 
-def _fmt(v: float | None, digits: int = 2) -> str:
+def fmt_number(v: float | None, digits: int = 2) -> str:
     return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
 
 
-def _write_csv(path: Path, rows: list[dict]) -> Path:
+def write_csv(path: Path, rows: list[dict]) -> Path:
     with path.open("w", newline="") as f:
         if rows:
             flat = [_flatten(r) for r in rows]
@@ -278,7 +278,7 @@ def checkpoints_used(trials: list[Trial]) -> list[dict]:
     return list(rows.values())
 
 
-def _boxplot(path: Path, rows: list[dict], methods: list[str]) -> Path:
+def successes_boxplot(path: Path, rows: list[dict], methods: list[str]) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -358,13 +358,13 @@ def _tactile_series(
     return series, used
 
 
-def _json_safe(obj):
+def json_safe(obj):
     if isinstance(obj, float) and (math.isnan(obj) or math.isinf(obj)):
         return None
     if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
+        return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
+        return [json_safe(v) for v in obj]
     return obj
 
 
@@ -509,19 +509,19 @@ def _write_all(
     checkpoints,
 ):
     files: list[Path] = []
-    files.append(_write_csv(work / "success_by_method_background.csv", by_mb))
-    files.append(_write_csv(work / "success_by_foot_size.csv", by_foot))
-    files.append(_write_csv(work / "tactile_by_foot_size.csv", tactile))
-    files.append(_write_csv(work / "ablation.csv", ablation))
-    files.append(_write_csv(work / "per_participant.csv", per_part))
-    files.append(_write_csv(work / "checkpoints.csv", checkpoints))
-    files.append(_write_csv(work / "participants.csv", [asdict(p) for p in participants]))
-    files.append(_write_csv(work / "trials.csv", _trial_rows(everything)))
+    files.append(write_csv(work / "success_by_method_background.csv", by_mb))
+    files.append(write_csv(work / "success_by_foot_size.csv", by_foot))
+    files.append(write_csv(work / "tactile_by_foot_size.csv", tactile))
+    files.append(write_csv(work / "ablation.csv", ablation))
+    files.append(write_csv(work / "per_participant.csv", per_part))
+    files.append(write_csv(work / "checkpoints.csv", checkpoints))
+    files.append(write_csv(work / "participants.csv", [asdict(p) for p in participants]))
+    files.append(write_csv(work / "trials.csv", _trial_rows(everything)))
     progress("report: tables written")
 
     figures: dict[str, str] = {}
     if per_part and methods:
-        files.append(_boxplot(work / "successes_boxplot.png", per_part, methods))
+        files.append(successes_boxplot(work / "successes_boxplot.png", per_part, methods))
         figures["successes_boxplot"] = "successes_boxplot.png"
     plot_methods = [m for m in ("ours", "ACT") if m in methods] or methods[:2]
     series, used = _tactile_series(
@@ -554,7 +554,7 @@ def _write_all(
         "tactile_episodes": used,
         "open_trial_ids": [t.trial_id for t in open_trials],
     }
-    (work / "report.json").write_text(json.dumps(_json_safe(numbers), indent=2))
+    (work / "report.json").write_text(json.dumps(json_safe(numbers), indent=2))
     files.append(work / "report.json")
     md = _markdown(
         by_mb,
@@ -602,9 +602,9 @@ def _markdown(
         cells = []
         for m in methods:
             hit = [r for r in by_mb if r["method"] == m and r["background"] == bg]
-            cells.append(_cell(_rate_from(hit[0])) if hit else "-")
+            cells.append(rate_cell(_rate_from(hit[0])) if hit else "-")
         rows.append([f"{bg} background", *cells])
-    out.append(_md_table(["Condition", *methods], rows))
+    out.append(md_table(["Condition", *methods], rows))
 
     out += ["", "## Success by foot size", ""]
     labels = list(dict.fromkeys(r["foot_bin"] for r in by_foot))
@@ -615,7 +615,7 @@ def _markdown(
             r = next(x for x in by_foot if x["foot_bin"] == label and x["method"] == m)
             cells.append(f"{r['successes']}/{r['trials']}" if r["trials"] else "-")
         rows.append([label, *cells])
-    out.append(_md_table(["Size of foot", *methods], rows))
+    out.append(md_table(["Size of foot", *methods], rows))
 
     out += [
         "",
@@ -632,14 +632,14 @@ def _markdown(
         for p in TACTILE_PHASES:
             for m in methods:
                 hit = [r for r in tactile if r["foot_length_cm"] == length and r["method"] == m]
-                row.append(_fmt(hit[0][f"{p}_mean_n"]) if hit else "-")
+                row.append(fmt_number(hit[0][f"{p}_mean_n"]) if hit else "-")
         rows.append(row)
-    out.append(_md_table(header, rows))
+    out.append(md_table(header, rows))
 
     out += ["", "## Ablation", ""]
     if ablation:
         out.append(
-            _md_table(
+            md_table(
                 ["Model variant", "Dress-success", "Insert-success"],
                 [
                     [
@@ -662,7 +662,7 @@ def _markdown(
         row += [f"{r[f'{m}_{bg}_successes']}/{r[f'{m}_{bg}_trials']}" for m in methods for bg in BACKGROUNDS]
         row += [f"{r[f'{m}_successes']}/{r[f'{m}_trials']}" for m in methods]
         rows.append(row)
-    out.append(_md_table(header, rows))
+    out.append(md_table(header, rows))
 
     out += ["", "## Paired comparison", ""]
     if comparison is None:
@@ -674,18 +674,18 @@ def _markdown(
             f"{c.method_a} vs {c.method_b}, dress successes per participant summed over backgrounds, "
             f"n = {len(c.participants)} participants ({c.nonzero_pairs} with a nonzero difference).",
             "",
-            f"- Wilcoxon signed-rank: W = {_fmt(c.wilcoxon_statistic, 1)}, p = {_fmt(c.wilcoxon_pvalue, 4)} "
+            f"- Wilcoxon signed-rank: W = {fmt_number(c.wilcoxon_statistic, 1)}, p = {fmt_number(c.wilcoxon_pvalue, 4)} "
             f"(scipy.stats.wilcoxon, zero_method={c.zero_method!r}, method={c.method!r}, "
             f"alternative={c.alternative!r}, SciPy {c.scipy_version})",
-            f"- Shapiro-Wilk on the differences: W = {_fmt(c.shapiro_statistic, 4)}, "
-            f"p = {_fmt(c.shapiro_pvalue, 4)}",
-            f"- Cohen's d_z = {_fmt(e.dz, 3)}, {100 * e.confidence:.0f}% CI [{_fmt(e.ci_low, 3)}, "
-            f"{_fmt(e.ci_high, 3)}] (noncentral t)",
+            f"- Shapiro-Wilk on the differences: W = {fmt_number(c.shapiro_statistic, 4)}, "
+            f"p = {fmt_number(c.shapiro_pvalue, 4)}",
+            f"- Cohen's d_z = {fmt_number(e.dz, 3)}, {100 * e.confidence:.0f}% CI [{fmt_number(e.ci_low, 3)}, "
+            f"{fmt_number(e.ci_high, 3)}] (noncentral t)",
         ]
     out += ["", "## Checkpoints", ""]
     if checkpoints:
         out.append(
-            _md_table(
+            md_table(
                 ["Method", "Checkpoint", "sha256", "Trials", "Dress-success"],
                 [
                     [
