@@ -44,3 +44,6 @@ class EpisodeMeta:
     prompts: dict = field(default_factory=dict)  # {object: [[u, v, label], ...]} pixels, label 1/0
     outcome: dict = field(default_factory=dict)  # judge result or operator-confirmed outcome
     safety_trips: list = field(default_factory=list)  # [{"t": s, "reason": str}]
+    # False for an episode imported without masks (a rosbag): segment it before training on it.
+    segmented: bool = True
+    imported: dict = field(default_factory=dict)  # where an imported episode came from (data/rosbag.py)

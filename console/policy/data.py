@@ -200,6 +200,8 @@ def load_demos(folder: str | Path, config) -> PolicyDataset:
     episodes, names, conditions = [], [], []
     for path in paths:
         with open_episode(path) as ep:
+            if not ep.meta.segmented and "masks" in need:
+                raise UserError(f"episode {path} is unsegmented (imported without masks): click the sock and the foot on its first frame in the console (Record > Segment a recording) or import it with --prompts FILE")
             episodes.append({f: ep.array(f) for f in (*need, "q", "tau", "tactile", "command")})
             m = ep.meta
         names.append(path.name)

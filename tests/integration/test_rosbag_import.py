@@ -1,0 +1,377 @@
+"""`import-bag` round trip: bags written with rosbags' own writers (ROS 1, rosbag2 sqlite3 and MCAP) from
+a simulated take, imported, segmented from a prompts file with the builtin segmenter, trained on (tiny
+preset, one epoch) and exported to LeRobot; every stream checked against what was written."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import torch
+
+from console.cli import main
+from console.data.episodes import list_episodes, open_episode
+from console.perception.builtin import BuiltinSegmenter
+from console.perception.depth import relative_inverse_depth
+from console.perception.evaluation import auto_prompt, iou
+from console.robot.model import CANONICAL_JOINTS
+from console.robot.ros.profile import PROFILE_DIR
+from console.robot.state import ARM_JOINTS, ObjectId
+
+torch.set_num_threads(1)
+
+T0 = 1_700_000_000 * 10**9  # ns, record time of the first message
+MS = 1_000_000
+CAMERA = "/torobo/head/see3cam_right/camera/color/image_raw/compressed"
+DEPTH = "/test/head/aligned_depth/image_raw"
+JOINTS = "/torobo/joint_states"
+TACTILE = "/torobo/gpio_state_controller/analog_io"
+BODY = "/torobo/online_joint_trajectory_controller/command"
+BODY_JOINTS = ("torso/joint_1", "torso/joint_2", "torso/joint_3", *ARM_JOINTS)
+TACTILE_INDEX, TACTILE_GAIN, TACTILE_ZERO = (10, 48), (2.0, 0.5), (0.25, 1.0)  # as in the test profile
+JS_HZ, CAMERA_HZ, TACTILE_HZ, COMMAND_HZ = 100, 15, 50, 20
+DURATION_S = 3.0
+CAMERA_START_S = 0.13  # the joint states start first: frames begin with the first image
+COMMAND_START_S = 0.6  # no command before: the frame's command is the measured angle
+TACTILE_GAP_S = (1.2, 1.7)  # the tactile stream drops out here
+
+
+def joint_value(j: int, t_s: np.ndarray | float) -> np.ndarray:
+    return 0.1 * (j % 7) - 0.3 + 0.4 * np.sin(1.3 * np.asarray(t_s) + 0.7 * j)
+
+
+def command_value(j: int, t_s) -> np.ndarray:
+    return joint_value(j, np.asarray(t_s) + 0.05) + 0.01
+
+
+def tactile_raw(t_s: float) -> np.ndarray:
+    data = np.arange(80, dtype=np.float64) * 0.01
+    data[TACTILE_INDEX[0]] = 3.0 + np.sin(t_s)
+    data[TACTILE_INDEX[1]] = 5.0 + 2.0 * np.cos(t_s)
+    return data
+
+
+@dataclass
+class Take:
+    """What the bags hold, as written (times in ns)."""
+
+    js_t: np.ndarray
+    cam_t: np.ndarray
+    rgb: list  # source images before JPEG
+    depth_mm: list
+    ids: list  # the renderer's object ids per camera frame
+    tactile_t: np.ndarray
+    command_t: np.ndarray
+
+
+@pytest.fixture(scope="module")
+def take(robot_model) -> Take:
+    from console.sim.expert import ScriptedExpert
+    from console.sim.scene import SceneCondition
+    from console.sim.world import DressingWorld
+
+    rng = np.random.default_rng(3)
+    condition = SceneCondition()
+    world, expert = DressingWorld(robot_model, condition, seed=0), ScriptedExpert(robot_model, condition, 0)
+    for _ in range(12):  # the take starts once the sock, in the hands, is in view
+        world.step(expert.act(world.last))
+    cam_t = T0 + ((CAMERA_START_S + np.arange(int((DURATION_S - CAMERA_START_S) * CAMERA_HZ)) / CAMERA_HZ) * 1e9
+                  ).astype(np.int64) + rng.integers(0, 4 * MS, int((DURATION_S - CAMERA_START_S) * CAMERA_HZ))
+    rgb, depth_mm, ids, sim_t = [], [], [], 0.0
+    for t in cam_t:
+        while sim_t + 0.05 <= (t - T0) / 1e9:  # the world moves at 20 Hz; the camera samples it
+            world.step(expert.act(world.last))
+            sim_t += 0.05
+        r = world.render(128)
+        rgb.append(r.rgb)
+        depth_mm.append(np.round(r.depth_m * 1000.0).astype(np.uint16))
+        ids.append(r.object_ids)
+    n_js = int(DURATION_S * JS_HZ) + 5
+    js_t = T0 + np.arange(n_js, dtype=np.int64) * (10**9 // JS_HZ) + rng.integers(0, 3 * MS, n_js)
+    tactile_t = T0 + np.arange(int(DURATION_S * TACTILE_HZ), dtype=np.int64) * (10**9 // TACTILE_HZ)
+    gap = (tactile_t >= T0 + TACTILE_GAP_S[0] * 1e9) & (tactile_t < T0 + TACTILE_GAP_S[1] * 1e9)
+    command_t = T0 + ((COMMAND_START_S + np.arange(int((DURATION_S - COMMAND_START_S) * COMMAND_HZ)) / COMMAND_HZ)
+                      * 1e9).astype(np.int64)
+    return Take(js_t, cam_t, rgb, depth_mm, ids, tactile_t[~gap], command_t)
+
+
+def jpeg(rgb: np.ndarray) -> np.ndarray:
+    ok, data = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92])
+    assert ok
+    return np.frombuffer(data.tobytes(), np.uint8)
+
+
+# -- writing bags with rosbags' writers ----------------------------------------------------------------
+class Messages:
+    """Messages of one typestore (ROS 1 headers carry a seq, ROS 2 ones do not)."""
+
+    def __init__(self, store):
+        self.ts = store
+        self.T = store.types
+
+    def header(self, t_ns: int):
+        stamp = self.T["builtin_interfaces/msg/Time"](sec=int(t_ns // 10**9), nanosec=int(t_ns % 10**9))
+        H = self.T["std_msgs/msg/Header"]
+        return H(seq=0, stamp=stamp, frame_id="") if "seq" in H.__dataclass_fields__ else H(stamp=stamp, frame_id="")
+
+    def joint_state(self, t_ns: int):
+        t_s = (t_ns - T0) / 1e9
+        names = [*CANONICAL_JOINTS, "some_other/joint"]
+        pos = np.array([joint_value(j, t_s) for j in range(len(names))], np.float64)
+        return self.T["sensor_msgs/msg/JointState"](header=self.header(t_ns), name=names, position=pos,
+                                                   velocity=np.zeros(0), effort=pos * 10.0)
+
+    def compressed(self, t_ns: int, rgb: np.ndarray):
+        return self.T["sensor_msgs/msg/CompressedImage"](header=self.header(t_ns), format="jpeg", data=jpeg(rgb))
+
+    def depth(self, t_ns: int, mm: np.ndarray):
+        h, w = mm.shape
+        return self.T["sensor_msgs/msg/Image"](header=self.header(t_ns), height=h, width=w, encoding="16UC1",
+                                               is_bigendian=0, step=2 * w,
+                                               data=np.frombuffer(mm.astype("<u2").tobytes(), np.uint8))
+
+    def tactile(self, t_ns: int):
+        layout = self.T["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
+        return self.T["std_msgs/msg/Float64MultiArray"](layout=layout, data=tactile_raw((t_ns - T0) / 1e9))
+
+    def command(self, t_ns: int):
+        t_s = (t_ns - T0) / 1e9
+        index = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
+        point = self.T["trajectory_msgs/msg/JointTrajectoryPoint"](
+            positions=np.array([command_value(index[n], t_s) for n in BODY_JOINTS]), velocities=np.zeros(0),
+            accelerations=np.zeros(0), effort=np.zeros(0),
+            time_from_start=self.T["builtin_interfaces/msg/Duration"](sec=0, nanosec=50 * MS))
+        return self.T["trajectory_msgs/msg/JointTrajectory"](header=self.header(t_ns), joint_names=list(BODY_JOINTS),
+                                                            points=[point])
+
+
+TYPES = {JOINTS: "sensor_msgs/msg/JointState", CAMERA: "sensor_msgs/msg/CompressedImage",
+         DEPTH: "sensor_msgs/msg/Image", TACTILE: "std_msgs/msg/Float64MultiArray",
+         BODY: "trajectory_msgs/msg/JointTrajectory"}
+
+
+def events(take: Take, m: Messages, skip: tuple[str, ...] = ()):
+    out = [(t, JOINTS, m.joint_state(int(t))) for t in take.js_t]
+    out += [(t, CAMERA, m.compressed(int(t), rgb)) for t, rgb in zip(take.cam_t, take.rgb, strict=True)]
+    out += [(t, DEPTH, m.depth(int(t), d)) for t, d in zip(take.cam_t, take.depth_mm, strict=True)]
+    out += [(t, TACTILE, m.tactile(int(t))) for t in take.tactile_t]
+    out += [(t, BODY, m.command(int(t))) for t in take.command_t]
+    return sorted((e for e in out if e[1] not in skip), key=lambda e: (e[0], e[1]))
+
+
+def write_bag(path: Path, take: Take, kind: str, skip: tuple[str, ...] = (), types: dict | None = None) -> Path:
+    from rosbags.rosbag1 import Writer as Writer1
+    from rosbags.rosbag2 import StoragePlugin
+    from rosbags.rosbag2 import Writer as Writer2
+    from rosbags.typesys import Stores, get_typestore
+
+    types = {**TYPES, **(types or {})}
+    if kind == "ros1":
+        store = get_typestore(Stores.ROS1_NOETIC)
+        writer, encode = Writer1(path), store.serialize_ros1
+    else:
+        store = get_typestore(Stores.ROS2_HUMBLE)
+        plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
+        writer, encode = Writer2(path, version=9, storage_plugin=plugin), store.serialize_cdr
+    m = Messages(store)
+    with writer:
+        conns = {}
+        for t, topic, msg in events(take, m, skip):
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, types[topic], typestore=store)
+            writer.write(conns[topic], int(t), encode(msg, TYPES[topic]))
+    return path
+
+
+@pytest.fixture(scope="module")
+def profile_file(tmp_path_factory) -> Path:
+    """The shipped torobo profile with a depth topic and a tactile calibration."""
+    text = (PROFILE_DIR / "torobo.toml").read_text()
+    text = text.replace("# depth_topic = \"/torobo/head/sr300/camera/aligned_depth_to_color/image_raw\"",
+                        f"depth_topic = \"{DEPTH}\"")
+    text = text.replace("index = [10, 48]", f"index = {list(TACTILE_INDEX)}")
+    text = text.replace("newtons_per_unit = [1.0, 1.0]", f"newtons_per_unit = {list(TACTILE_GAIN)}")
+    text = text.replace("zero = [0.0, 0.0]", f"zero = {list(TACTILE_ZERO)}")
+    assert DEPTH in text and str(list(TACTILE_GAIN)) in text
+    path = tmp_path_factory.mktemp("profile") / "lab.toml"
+    path.write_text(text)
+    return path
+
+
+def first_frame_clicks(take: Take) -> dict:
+    """An operator's clicks on the first image as the bag holds it (JPEG): one inside each object, then
+    more (+ or -) where the builtin segmenter's masks miss or spill, as an operator watching them would."""
+    image = cv2.imdecode(jpeg(take.rgb[0]), cv2.IMREAD_COLOR)[..., ::-1].copy()
+    truth = np.stack([take.ids[0] == ObjectId.SOCK, take.ids[0] == ObjectId.FOOT])
+    prompts, _ = auto_prompt(BuiltinSegmenter(), image, truth)
+    return prompts.to_json()
+
+
+# -- the round trip ----------------------------------------------------------------------------------
+def latest(times: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Index of the latest sample at or before each time (the resampling rule)."""
+    return np.searchsorted(times, at, side="right") - 1
+
+
+def test_import_segment_train_export(take, profile_file, tmp_path, capsys):
+    bags = [write_bag(tmp_path / "take_ros1.bag", take, "ros1"), write_bag(tmp_path / "take_db3", take, "sqlite3"),
+            write_bag(tmp_path / "take_mcap", take, "mcap")]
+    clicks = first_frame_clicks(take)
+    prompts = tmp_path / "prompts.toml"
+    prompts.write_text("".join(f"[{b.stem}]\nsock = {clicks['sock']}\nfoot = {clicks['foot']}\n" for b in bags))
+    demos = tmp_path / "sessions" / "demos"
+    rc = main(["import-bag", *map(str, bags), "--profile", str(profile_file), "--out", str(demos),
+               "--prompts", str(prompts)])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert out.count("segmented") == 3 and "tactile 1 (longest 0.52 s)" in out, out
+
+    start = take.cam_t[0]
+    end = min(take.js_t[-1], take.cam_t[-1])
+    ticks = start + np.arange((end - start) // (50 * MS) + 1) * 50 * MS
+    assert abs(len(ticks) - (end - start) / 1e9 * 20) <= 1
+    js, cam = latest(take.js_t, ticks), latest(take.cam_t, ticks)
+    tac, cmd = latest(take.tactile_t, ticks), latest(take.command_t, ticks)
+    arm = [CANONICAL_JOINTS.index(j) for j in ARM_JOINTS]
+    sample_s = (take.js_t[js] - T0) / 1e9
+    q_expected = np.stack([joint_value(j, sample_s) for j in arm], 1)
+    paths = sorted(list_episodes(demos).complete)
+    assert [p.name for p in paths] == ["take_db3.h5", "take_mcap.h5", "take_ros1.h5"]
+    for path in paths:
+        with open_episode(path) as ep:
+            meta = ep.meta
+            assert meta.segmented and meta.source == "rosbag" and ep.num_frames == len(ticks)
+            assert meta.imported["format"] == ("ros1" if "ros1" in path.name else "rosbag2")
+            assert meta.imported["gaps"]["tactile"]["count"] == 1
+            assert meta.imported["gaps"]["joint_states"]["count"] == 0 == meta.imported["gaps"]["camera"]["count"]
+            assert meta.imported["segmentation"]["segmenter"] == "builtin"
+            assert meta.joint_names == list(CANONICAL_JOINTS)  # the bag's extra joint is not ours: dropped
+            np.testing.assert_allclose(ep.array("t"), ticks / 1e9)
+            np.testing.assert_allclose(ep.array("q"), q_expected, atol=1e-6)
+            np.testing.assert_allclose(ep.array("tau"), q_expected * 10.0, atol=1e-5)
+            np.testing.assert_allclose(ep.array("q_all"), np.stack(
+                [joint_value(j, sample_s) for j in range(len(CANONICAL_JOINTS))], 1), atol=1e-6)
+            raw = np.stack([tactile_raw((take.tactile_t[i] - T0) / 1e9) for i in tac])
+            force = (raw[:, list(TACTILE_INDEX)] - TACTILE_ZERO) * TACTILE_GAIN
+            np.testing.assert_allclose(ep.array("tactile"), force, atol=1e-5)
+            command = ep.array("command")
+            before = cmd < 0
+            assert before.sum() == np.count_nonzero(ticks < T0 + COMMAND_START_S * 1e9) == 10  # held: measured
+            np.testing.assert_allclose(command[before], q_expected[before], atol=1e-6)
+            cmd_s = (take.command_t[cmd[~before]] - T0) / 1e9
+            np.testing.assert_allclose(command[~before], np.stack([command_value(j, cmd_s) for j in arm], 1), atol=1e-6)
+            rgb = ep.array("rgb")
+            source = np.stack([take.rgb[i] for i in cam])
+            decoded = np.stack([cv2.imdecode(jpeg(take.rgb[i]), cv2.IMREAD_COLOR)[..., ::-1] for i in cam])
+            np.testing.assert_array_equal(rgb, decoded)  # the JPEG in the bag, as RGB, in the right frame
+            assert np.abs(rgb.astype(np.int16) - source).mean() < 5.0  # the source, within JPEG's error
+            np.testing.assert_allclose(ep.array("depth")[5], relative_inverse_depth(take.depth_mm[cam[5]] * 1e-3),
+                                       atol=1e-6)
+            masks = ep.array("masks")
+            truth = np.stack([np.stack([take.ids[i] == ObjectId.SOCK, take.ids[i] == ObjectId.FOOT]) for i in cam])
+            assert masks.any(axis=(2, 3)).all()  # both objects found on every frame
+            mean_iou = np.mean([[iou(masks[t, k], truth[t, k]) for k in range(2)] for t in range(len(masks))], 0)
+            assert (mean_iou > 0.7).all(), mean_iou
+            assert set(meta.prompts) == {"sock", "foot"}
+
+    model = tmp_path / "sessions" / "models" / "bags.pt"
+    assert main(["train", "--demos", str(demos), "--out", str(model), "--preset", "tiny", "--epochs", "1"]) == 0
+    assert model.is_file()
+
+    export = tmp_path / "lerobot"
+    assert main(["export", "lerobot", "--data", str(tmp_path / "sessions"), "--out", str(export)]) == 0
+    info = json.loads((export / "meta" / "info.json").read_text())
+    assert info["total_episodes"] == 3 and info["total_frames"] == 3 * len(ticks)
+    data = pq.read_table(export / "data" / "chunk-000" / "file-000.parquet")
+    state = np.stack(data.column("observation.state").to_numpy(zero_copy_only=False))
+    np.testing.assert_allclose(state[: len(ticks), :14], q_expected, atol=1e-6)
+    png = data.column("observation.images.head")[0].as_py()["bytes"]
+    first = cv2.cvtColor(cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    with open_episode(paths[0]) as ep:
+        np.testing.assert_array_equal(first, ep.array("rgb", 0, 1)[0])
+
+
+def test_an_unsegmented_import_is_refused_by_train_in_one_line(take, tmp_path, capsys):
+    """The shipped torobo profile (no depth topic) on a bag without depth: imported, unsegmented, and
+    segmenting it without a depth backend is refused before anything is written."""
+    bag = write_bag(tmp_path / "plain", take, "mcap", skip=(DEPTH,)) / "plain.mcap"  # the MCAP file alone
+    assert bag.is_file()
+    demos = tmp_path / "demos"
+    assert main(["import-bag", str(bag), "--profile", "torobo", "--out", str(demos)]) == 0
+    captured = capsys.readouterr()
+    assert "unsegmented" in captured.err and "plain.h5" in captured.out
+    with open_episode(demos / "plain.h5") as ep:
+        assert not ep.meta.segmented and not ep.array("masks").any() and not ep.array("depth").any()
+        assert ep.meta.imported["camera_depth"] is False and ep.meta.imported["missing"] == []
+    rc = main(["train", "--demos", str(demos), "--out", str(tmp_path / "p.pt"), "--preset", "tiny"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1, err
+    assert "plain.h5 is unsegmented" in err and "Segment a recording" in err and "--prompts" in err
+
+    prompts = tmp_path / "p.json"
+    prompts.write_text(json.dumps(first_frame_clicks(take)))
+    rc = main(["import-bag", str(bag), "--profile", "torobo", "--out", str(tmp_path / "again"), "--prompts",
+               str(prompts)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "--depth dam" in err, err
+    assert not (tmp_path / "again").exists()
+
+
+# -- errors: one line, exit 2, nothing written -------------------------------------------------------
+@pytest.fixture(scope="module")
+def good_bag(take, tmp_path_factory) -> Path:
+    return write_bag(tmp_path_factory.mktemp("bags") / "good.bag", take, "ros1")
+
+
+def run_import(tmp_path, capsys, bags, profile="torobo", extra=()):
+    out = tmp_path / "out"
+    rc = main(["import-bag", *map(str, bags), "--profile", str(profile), "--out", str(out), *extra])
+    err = capsys.readouterr().err.strip()
+    files = sorted(p.name for p in out.rglob("*")) if out.exists() else []
+    return rc, err, files
+
+
+def test_bad_inputs_are_one_line_exit_2_and_write_nothing(take, good_bag, tmp_path, capsys):
+    junk = tmp_path / "junk.bag"
+    junk.write_bytes(b"#ROSBAG V2.0\nthis is not a bag")
+    text = tmp_path / "notes.txt"
+    text.write_text("x")
+    no_joints = write_bag(tmp_path / "no_joints", take, "sqlite3", skip=(JOINTS,))
+    wrong_type = write_bag(tmp_path / "wrong_type.bag", take, "ros1", types={TACTILE: "std_msgs/msg/Float32MultiArray"})
+    cases = [
+        ([tmp_path / "missing.bag"], "does not exist"),
+        ([text], "is not a bag"),
+        ([junk], "not a readable ros1 bag"),
+        ([good_bag, junk], "not a readable ros1 bag"),  # every bag is checked before the good one is written
+        ([no_joints], f"has no joint_states topic {JOINTS}"),
+        ([wrong_type], f"topic {TACTILE} has type std_msgs/Float32MultiArray, the robot profile"),
+        ([good_bag, good_bag], "would both become good.h5"),
+    ]
+    for bags, message in cases:
+        rc, err, files = run_import(tmp_path, capsys, bags)
+        assert rc == 2 and len(err.splitlines()) == 1 and message in err, (bags, err)
+        assert files == [], files
+
+
+def test_bad_profile_and_prompts(good_bag, profile_file, tmp_path, capsys):
+    rc, err, files = run_import(tmp_path, capsys, [good_bag], profile=tmp_path / "nope.toml")
+    assert rc == 2 and "robot profile" in err and files == []
+    bad = tmp_path / "bad.json"
+    for clicks, message in [
+        ({"sock": [[500, 10, 1]], "foot": [[10, 10, 1]]}, "outside the 128x96 camera image"),
+        ({"sock": [[50, 10, 1]]}, "no prompt for 'foot'"),
+        ({"other": {"sock": [[50, 10, 1]], "foot": [[10, 10, 1]]}}, "has no clicks for good.bag"),
+        ({"sock": [[50, 10, 1]], "take_01": {}}, "mixes object keys"),
+    ]:
+        bad.write_text(json.dumps(clicks))
+        rc, err, files = run_import(tmp_path, capsys, [good_bag], profile=profile_file, extra=["--prompts", str(bad)])
+        assert rc == 2 and len(err.splitlines()) == 1 and message in err, err
+        assert files == []
+    bad.write_text("{not json")
+    rc, err, files = run_import(tmp_path, capsys, [good_bag], profile=profile_file, extra=["--prompts", str(bad)])
+    assert rc == 2 and "is not valid JSON" in err and files == []
