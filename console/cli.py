@@ -114,6 +114,20 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--out", required=True)
     x.add_argument("--include-trials", action="store_true")
 
+    # --- import-bag -------------------------------------------------------------------------
+    ib = sub.add_parser("import-bag", help="ROS 1 .bag / rosbag2 (sqlite3, MCAP) recordings as demo episodes")
+    ib.set_defaults(module="console.perception.imported")
+    ib.add_argument("bags", nargs="+", metavar="BAG", help="a .bag file, a rosbag2 folder or an .mcap file")
+    ib.add_argument("--profile", required=True, help="robot profile: 'torobo' or a TOML file (topics per signal)")
+    ib.add_argument("--out", required=True, help="episode folder, e.g. sessions/demos")
+    ib.add_argument("--prompts", default=None, help="JSON/TOML clicks (px) of the sock and the foot on the first "
+                    "frame: segment the episodes now (else they stay unsegmented)")
+    ib.add_argument("--segmenter", default="builtin", choices=["builtin", "sam2"], help="with --prompts")
+    ib.add_argument("--sam2-model", default=None, help="with --segmenter sam2: model id or local folder")
+    ib.add_argument("--depth", default=None, choices=["camera", "dam"],
+                    help="with --prompts: the bag's aligned depth (default when it has one) or Depth Anything")
+    ib.add_argument("--dam-model", default=None, help="with --depth dam: model id or local folder")
+
     # --- bench ------------------------------------------------------------------------------
     b = sub.add_parser("bench", help="speed measurements, one JSON object on the last line")
     b.set_defaults(module="benchmarks")
