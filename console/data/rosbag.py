@@ -9,11 +9,12 @@ which is what the control loop would have read; where a stream's samples lie fur
 - Time is the bag's record time: one clock for every topic (header stamps in lab bags are often zero
   or on another clock). Ticks run from the first moment both the joint states and the camera have a
   sample to the last sample of the earlier-ending of the two.
-- A frame holds: the camera image (CompressedImage through ``cv2.imdecode``; raw rgb8/bgr8/rgba8/
-  bgra8/mono8), arm angles and efforts (torques) from JointState by joint name (renamed by the profile),
-  every joint of ours the bag has as ``q_all``, thumb forces by the profile's tactile map, the arm
-  targets of the latest JointTrajectory of each command group as ``command`` (the measured angle before
-  any command: the robot holds), phase 0 and mode ``IMPORTED``.
+- A frame holds: the camera image (decoded as the ROS robot's camera is, ``robot/ros/images.py``:
+  CompressedImage through ``cv2.imdecode``, raw rgb8/bgr8/mono8), arm angles and efforts (torques)
+  from JointState by joint name (renamed by the profile), every joint of ours the bag has as
+  ``q_all``, thumb forces by the profile's tactile map, the arm targets of the latest JointTrajectory
+  of each command group as ``command`` (the measured angle before any command: the robot holds),
+  phase 0 and mode ``IMPORTED``.
 - Depth: an aligned depth topic (16UC1 in ``depth_m_per_unit``, or 32FC1 m) is converted by the
   caller's ``depth_signal`` (the depth backends' relative inverse depth, perception's definition);
   without one the depth is zero and the metadata says so.
@@ -33,13 +34,13 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from console.data.episodes import SUFFIX, EpisodeWriter
 from console.data.frame import EpisodeFrame, EpisodeMeta
 from console.errors import UserError
 from console.robot.model import CANONICAL_JOINTS
+from console.robot.ros.images import depth_from_image, rgb_from_compressed, rgb_from_image
 from console.robot.ros.profile import RobotProfile, Topic
 from console.robot.state import ARM_JOINTS, OBJECTS
 
@@ -49,9 +50,6 @@ GAP_S = 2.0 / TICK_HZ  # samples further apart than two ticks are a gap
 IMPORTED_MODE = "IMPORTED"
 MAX_GAPS_LISTED = 50  # per stream in the metadata (the count and the longest are always there)
 NAME_SAMPLES = 20  # joint-state messages read to learn the joint names (a robot may split them)
-
-RAW_CHANNELS = {"rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4, "mono8": 1}
-
 
 @dataclass(frozen=True)
 class Stream:
@@ -163,45 +161,19 @@ def _first_line(err: BaseException) -> str:
 
 # -- decoding -------------------------------------------------------------------------------------
 def decode_image(msg, msgtype: str) -> np.ndarray:
-    """A sensor_msgs CompressedImage or Image as (H, W, 3) uint8 RGB."""
-    if msgtype.endswith("CompressedImage"):
-        bgr = cv2.imdecode(np.asarray(msg.data, np.uint8), cv2.IMREAD_COLOR)
-        if bgr is None:
-            raise UserError(f"a camera image ({msg.format!r}) does not decode")
-        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-    enc = msg.encoding.lower()
-    if enc not in RAW_CHANNELS:
-        raise UserError(f"camera encoding {msg.encoding!r} is not supported ({', '.join(RAW_CHANNELS)})")
-    img = _rows(msg, RAW_CHANNELS[enc], np.uint8)
-    convert = {"bgr8": cv2.COLOR_BGR2RGB, "rgba8": cv2.COLOR_RGBA2RGB, "bgra8": cv2.COLOR_BGRA2RGB,
-               "mono8": cv2.COLOR_GRAY2RGB}.get(enc)
-    return np.ascontiguousarray(img if convert is None else cv2.cvtColor(img, convert))
+    """A sensor_msgs CompressedImage or Image (rosbags' message) as (H, W, 3) uint8 RGB."""
+    try:
+        return rgb_from_compressed(msg) if msgtype.endswith("CompressedImage") else rgb_from_image(msg)
+    except ValueError as err:
+        raise UserError(f"a camera image: {err}") from None
 
 
 def decode_depth_m(msg, m_per_unit: float) -> np.ndarray:
-    """A sensor_msgs Image of depth (16UC1/mono16 in ``m_per_unit``, 32FC1 in m) as (H, W) float32 m, 0 = none."""
-    enc = msg.encoding.lower()
-    if enc in ("16uc1", "mono16"):
-        raw = _rows(msg, 1, np.dtype(">u2" if msg.is_bigendian else "<u2"))
-        depth = raw.astype(np.float32) * np.float32(m_per_unit)
-    elif enc == "32fc1":
-        depth = _rows(msg, 1, np.dtype(">f4" if msg.is_bigendian else "<f4")).astype(np.float32)
-    else:
-        raise UserError(f"depth encoding {msg.encoding!r} is not supported (16UC1, mono16, 32FC1)")
-    return np.where(np.isfinite(depth) & (depth > 0), depth, 0.0).astype(np.float32)
-
-
-def _rows(msg, channels: int, dtype) -> np.ndarray:
-    """The pixels of a raw Image, honouring its row ``step`` (rows may be padded)."""
-    dtype = np.dtype(dtype)
-    h, w, step = int(msg.height), int(msg.width), int(msg.step)
-    raw = np.asarray(msg.data, np.uint8)
-    row_bytes = w * channels * dtype.itemsize
-    if step < row_bytes or raw.size < h * step:
-        raise UserError(f"a {msg.encoding} image of {w}x{h} has {raw.size} bytes with step {step}")
-    rows = raw[: h * step].reshape(h, step)[:, :row_bytes]
-    img = np.ascontiguousarray(rows).view(dtype).reshape(h, w, channels)
-    return img[..., 0] if channels == 1 else img
+    """A sensor_msgs Image of depth (16UC1 in ``m_per_unit``, 32FC1 in m) as (H, W) float32 m, 0 = none."""
+    try:
+        return depth_from_image(msg, m_per_unit)
+    except ValueError as err:
+        raise UserError(f"a depth image: {err}") from None
 
 
 # -- checking a bag (pass 1) ----------------------------------------------------------------------
