@@ -42,5 +42,17 @@ test-stress: $(STAMP) chromium
 bench: $(STAMP)
 	$(BIN)/dressing-console bench loop --json
 
+# ACT and Diffusion Policy: LeRobot in its own .venv-lerobot (Python >= 3.12, several GB); never touches .venv.
+.PHONY: baselines test-baselines
+baselines: $(STAMP)
+	$(BIN)/dressing-console baselines setup
+
+# Not in CI (it needs .venv-lerobot): ACT trained for a few steps on 2 demos, then one evaluated episode.
+test-baselines: baselines
+	@d=$$(mktemp -d); trap 'rm -rf "$$d"' EXIT; set -e; \
+	$(BIN)/dressing-console demos --count 2 --out "$$d/demos"; \
+	$(BIN)/dressing-console baselines train act --demos "$$d/demos" --out "$$d/act" --steps 4 --batch-size 2; \
+	HF_HUB_OFFLINE=1 $(BIN)/dressing-console evaluate --policy "lerobot:$$d/act" --trials 1 --angles 30 --json
+
 clean:
 	rm -rf $(VENV)

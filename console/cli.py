@@ -128,6 +128,23 @@ def build_parser() -> argparse.ArgumentParser:
                     help="with --prompts: the bag's aligned depth (default when it has one) or Depth Anything")
     ib.add_argument("--dam-model", default=None, help="with --depth dam: model id or local folder")
 
+    # --- baselines --------------------------------------------------------------------------
+    bl = sub.add_parser("baselines", help="ACT and Diffusion Policy through LeRobot, in its own environment")
+    bl.set_defaults(module="console.baselines.train")
+    bsub = bl.add_subparsers(dest="action", required=True, metavar="ACTION")
+    bsub.add_parser("setup", help="build .venv-lerobot (needs Python >= 3.12; downloads several GB)")
+    bt = bsub.add_parser("train", help="train ACT or Diffusion Policy on demos with lerobot-train")
+    bt.add_argument("policy", choices=["act", "diffusion"])
+    bt.add_argument("--demos", required=True)
+    bt.add_argument("--out", required=True, help="new folder for the LeRobot checkpoint (--policy lerobot:DIR)")
+    bt.add_argument("--steps", type=int, default=2000)
+    bt.add_argument("--batch-size", type=int, default=8)
+    bt.add_argument("--device", default="auto", help="auto (cuda when there is a GPU), cpu or cuda")
+    bt.add_argument("--size", default="small", choices=["small", "lerobot"],
+                    help="small: networks a CPU can train; lerobot: LeRobot's default sizes")
+    bt.add_argument("--pretrained-backbone", action="store_true",
+                    help="start from ImageNet ResNet weights (downloaded by torchvision: needs the network)")
+
     # --- bench ------------------------------------------------------------------------------
     b = sub.add_parser("bench", help="speed measurements, one JSON object on the last line")
     b.set_defaults(module="benchmarks")

@@ -114,7 +114,7 @@ class LeRobotBackend:
     def step(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         torch = self.torch
         state = np.concatenate([obs["q_arm"], obs["tau_arm"], obs["tactile"]]).astype(np.float32)
-        image = torch.from_numpy(np.ascontiguousarray(obs["rgb"])).permute(2, 0, 1).float() / 255.0
+        image = torch.from_numpy(np.array(obs["rgb"])).permute(2, 0, 1).float() / 255.0  # a writable copy
         batch = {"observation.state": torch.from_numpy(state)[None], self.image_key: image[None],
                  "task": ["put the sock on the person's foot"]}
         with torch.inference_mode():

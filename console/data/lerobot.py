@@ -76,8 +76,15 @@ class LeRobotExport:
     sources: tuple[Path, ...]  # episode_index order
 
 
-def features(height: int, width: int) -> dict:
-    """The info.json feature spec for images of (height, width)."""
+EXTRA_OBSERVATIONS = ("observation.effort", "observation.tactile", "observation.timestamp_monotonic")
+"""Kept for other tools; dropped for training LeRobot policies, some of which take every
+``observation.*`` key as an input (ACT and Diffusion Policy read ``observation.state``, which holds
+torques and tactile already)."""
+
+
+def features(height: int, width: int, policy_inputs_only: bool = False) -> dict:
+    """The info.json feature spec for images of (height, width); ``policy_inputs_only`` leaves out
+    ``EXTRA_OBSERVATIONS``."""
     user = {
         IMAGE_KEY: {"dtype": "image", "shape": [height, width, 3], "names": ["height", "width", "channels"]},
         "observation.state": {"dtype": "float32", "shape": [len(STATE_NAMES)], "names": list(STATE_NAMES)},
@@ -87,6 +94,8 @@ def features(height: int, width: int) -> dict:
         "action": {"dtype": "float32", "shape": [14], "names": list(ARM_JOINTS)},
         "phase": {"dtype": "int64", "shape": [1], "names": None},
     }
+    if policy_inputs_only:
+        user = {k: v for k, v in user.items() if k not in EXTRA_OBSERVATIONS}
     return {**user, **DEFAULT_FEATURES}
 
 
@@ -263,6 +272,7 @@ def export_lerobot(
     fps: int = 20,
     *,
     progress: Callable[[str], None] = print,
+    policy_inputs_only: bool = False,
 ) -> LeRobotExport:
     """Write ``episode_paths`` (finished episode files, all with the same image size) as a new LeRobot
     v3.0 dataset at ``out_dir`` (which must not exist or be empty). Built in a hidden sibling folder and
@@ -285,7 +295,7 @@ def export_lerobot(
         sizes = ", ".join(sorted({f"{w}x{h}" for h, w in shapes.values()}))
         raise UserError(f"episodes have different image sizes ({sizes}); export each size separately")
     height, width = shapes[paths[0]]
-    feats = features(height, width)
+    feats = features(height, width, policy_inputs_only)
     schema = _schema(feats)
 
     parent = out_dir.parent

@@ -206,3 +206,19 @@ def test_bad_inputs_leave_nothing(demos, tmp_path):
     assert not list(tmp_path.glob(".x*"))
     with readonly_folder(tmp_path) as ro, pytest.raises(UserError, match="cannot write the export"):
         export_lerobot(demos, ro / "out", progress=lambda _: None)
+
+
+def test_an_export_for_policy_training_has_only_what_policies_read(demos, tmp_path):
+    out = tmp_path / "for_training"
+    export_lerobot(demos, out, progress=lambda _: None, policy_inputs_only=True)
+    info = json.loads((out / "meta" / "info.json").read_text())
+    observations = sorted(k for k in info["features"] if k.startswith("observation."))
+    assert observations == ["observation.images.head", "observation.state"]
+    data = pq.read_table(out / "data" / "chunk-000" / "file-000.parquet")
+    assert not set(lerobot.EXTRA_OBSERVATIONS) & set(data.column_names)
+    assert {"action", "phase", "observation.state"} <= set(data.column_names)
+    stats = json.loads((out / "meta" / "stats.json").read_text())
+    assert set(stats) == set(info["features"])
+    src = source(demos)
+    np.testing.assert_array_equal(np.array(data.column("observation.state").to_pylist(), np.float32),
+                                  np.concatenate([src["q"], src["tau"], src["tactile"]], axis=1))
