@@ -17,9 +17,6 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("cyclonedds")
-pytest.importorskip("roslibpy")
-
 ROOT = Path(__file__).resolve().parents[2]
 LOOPBACK_DDS = (
     "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
@@ -60,6 +57,8 @@ def dds_env(monkeypatch):
 @pytest.fixture
 def ros_peer(robot_model, tmp_path, dds_env):
     """Start a peer: ``ros_peer("dds" | "rosbridge", profile=PATH, claim=["TOPIC=TYPE"])`` -> Peer."""
+    pytest.importorskip("cyclonedds")
+    pytest.importorskip("roslibpy")
     peers: list[Peer] = []
 
     def start(transport: str, profile: str | Path = "torobo", claim: tuple[str, ...] = ()) -> Peer:

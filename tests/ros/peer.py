@@ -128,7 +128,10 @@ def run_dds(robot: FakeRobot, domain: int, lifetime: float) -> None:
             with robot.lock:
                 robot.publishers[name] = len(reader.get_matched_publications())
         q = robot.step()
-        js.write(D.JointState(header, robot.names, q.tolist(), [0.0] * len(q), [0.1] * len(q)))
+        if js.data_type is D.JointState:
+            js.write(D.JointState(header, robot.names, q.tolist(), [0.0] * len(q), [0.1] * len(q)))
+        else:  # offering another type on the joint state topic: something of that type
+            js.write(D.Image(header, 1, 1, "rgb8", 0, 3, [0, 0, 0]))
         if k % 5 == 0:
             cam.write(D.CompressedImage(header, "jpeg", robot.camera_jpeg(k)))
         if k % 20 == 0:
