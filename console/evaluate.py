@@ -38,7 +38,7 @@ from console.sim.judge import EPISODE_TICKS
 
 DT = 0.05
 WORKER_STEP_TIMEOUT_S = 120.0  # evaluation is not real time: a CPU ACT chunk takes about a second
-RAY_HINT = "--ray needs Ray, the optional extra 'cluster': pip install 'dressing-console[cluster]'"
+RAY_HINT = "--ray needs Ray, the optional extra 'cluster': pip install -e '.[cluster]' in the project folder"
 
 
 class PolicyController:

@@ -112,8 +112,8 @@ def tactile_by_foot_size(records: Sequence[EpisodeRecord]) -> list[dict]:
 
 
 def failure_modes(records: Sequence[EpisodeRecord]) -> dict[str, int]:
-    """Episodes per failure rule; without one, "none" (dressed) or "unfinished" (not at the ankle in time)."""
-    return dict(sorted(Counter(r.failure or ("none" if r.dressed else "unfinished") for r in records).items()))
+    """Episodes per failure rule; without one, "none" (dressed) or "not_finished" (not at the ankle in time)."""
+    return dict(sorted(Counter(r.failure or ("none" if r.dressed else "not_finished") for r in records).items()))
 
 
 def by_participant(records: Sequence[EpisodeRecord]) -> list[dict]:

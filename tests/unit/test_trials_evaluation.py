@@ -28,7 +28,7 @@ def test_rates_intervals_bins_and_failures():
     assert bins["26-27 cm"]["trials"] == 1
     gen = {r["background_group"]: r for r in s["by_background_group"]}
     assert (gen["known"]["trials"], gen["unknown"]["dress_successes"]) == (3, 1)
-    assert s["failure_modes"] == {"none": 3, "toe_snag": 1, "unfinished": 1}
+    assert s["failure_modes"] == {"none": 3, "toe_snag": 1, "not_finished": 1}
     # a phase never reached (0 N) does not pull the mean down
     t235 = next(r for r in s["tactile_by_foot_size"] if r["foot_length_cm"] == 23.5)
     assert t235["toe_mean_n"] == pytest.approx(18.5) and t235["toe_heel_mean_n"] == 21.0
