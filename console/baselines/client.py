@@ -10,6 +10,7 @@ latches the fault. A failed worker is stopped and stays failed (a late answer wo
 
 from __future__ import annotations
 
+import hashlib
 import os
 import subprocess
 import sys
@@ -59,7 +60,7 @@ class WorkerPolicy:
                 raise
             raise UserError(f"{self.label} for {checkpoint}: {self._why(err)}") from None
         self.name = str(hello.fields.get("policy", checkpoint))
-        self.sha256 = None  # a folder, not one file: the study log records the name
+        self.sha256 = ""  # set by worker_policy: the weights file's hash, for the study log
 
     # -- the Policy protocol ------------------------------------------------------------------
     def reset(self) -> None:
@@ -194,11 +195,30 @@ def worker_policy(spec: str, *, step_timeout_s: float = TICK_S) -> WorkerPolicy:
     if not target:
         raise UserError(f"policy {spec!r}: give a checkpoint after the colon, e.g. lerobot:outputs/act")
     if backend == "console":
-        return WorkerPolicy("console", target, step_timeout_s=step_timeout_s)
+        from console.policy.checkpoint import resolve_checkpoint
+
+        policy = WorkerPolicy("console", target, step_timeout_s=step_timeout_s)
+        policy.sha256 = file_sha256(resolve_checkpoint(target))
+        return policy
     if backend != "lerobot":
         raise UserError(f"unknown policy worker backend {backend!r} (lerobot or console)")
     from console.baselines.environment import installed_env
 
-    folder = pretrained_folder(Path(target))
+    folder = pretrained_folder(Path(target).resolve())  # evaluation workers may start in another folder
     env = installed_env()
-    return WorkerPolicy("lerobot", folder, env.python, step_timeout_s=step_timeout_s)
+    policy = WorkerPolicy("lerobot", folder, env.python, step_timeout_s=step_timeout_s)
+    policy.name = spec  # what the console shows and the study log records (the folder says which run)
+    policy.sha256 = file_sha256(folder / "model.safetensors")
+    return policy
+
+
+def file_sha256(path: Path) -> str:
+    """Hex digest of a weights file, so the study log can tell two checkpoints of one name apart."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
+    except OSError as err:
+        raise UserError(f"cannot read checkpoint {path}: {err.strerror}") from None
+    return digest.hexdigest()

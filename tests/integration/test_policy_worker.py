@@ -118,6 +118,18 @@ def test_an_observation_of_the_wrong_shape_is_a_failure_not_a_wrong_action(worke
         w.step(bad)
 
 
+def test_a_console_checkpoint_by_name_runs_in_a_worker_with_the_files_hash():
+    import hashlib
+
+    policy = worker_policy("console:shipped", step_timeout_s=GENEROUS_S)
+    try:
+        assert policy.name == "policy_shipped.pt" and policy.proc.poll() is None
+        assert policy.sha256 == hashlib.sha256(resolve_checkpoint("shipped").read_bytes()).hexdigest()
+        assert policy.step(observation(np.random.default_rng(2))).q_arm_next.shape == (14,)
+    finally:
+        policy.close()
+
+
 def test_a_worker_whose_hello_does_not_fit_is_refused_in_one_line(tmp_path):
     """A real process speaking the protocol, declaring a 7-joint action (a policy for another arm)."""
     script = tmp_path / "other_arm_worker.py"
