@@ -249,6 +249,16 @@ class ConsoleApp:
                 self._prompts = prompts
             return ok
 
+    def recording_backends(self):
+        """For segmenting a recording: the console's segmenter (builtin unless it runs sam2) and its depth
+        backend when that is dam, else None (the recording's camera depth)."""
+        from console.perception.imported import recording_backends
+
+        segmenter = "sam2" if self.options.segmenter == "sam2" else "builtin"
+        depth = "dam" if self.options.depth == "dam" else None
+        return recording_backends(segmenter, depth, sam2_model=self.options.sam2_model,
+                                  dam_model=self.options.dam_model)
+
     def facts(self) -> dict[str, str]:
         import viser
 

@@ -218,6 +218,8 @@ class ConsoleUI:
             return
         console = self.clients.get(client_id)
         obj = console.prompt.obj.value if console is not None else "sock"
+        if console is not None and console.panels["Record"].segment.click(obj, u, v, positive, self.image_size):
+            return  # a recording's first frame is shown for clicks (Record > Segment a recording)
         prompts = self.services.current_prompts()
         self.services.set_prompts(client, client_id, prompts.add(obj, u, v, positive))
 
@@ -267,7 +269,9 @@ class ConsoleUI:
             if options not in images:
                 images[options] = compose_for(options, snap)
             image = images[options]
-            console.scene.update(snap, T_world_camera, scene_view, keypoints, image if plane else None)
+            draft = console.panels["Record"].segment.plane_image()  # a recording's first frame to click on
+            plane_image = image if draft is None else draft
+            console.scene.update(snap, T_world_camera, scene_view, keypoints, plane_image if plane else None)
             console.update(snap, image)
 
     def _keypoints(self, snap: Snapshot):

@@ -23,7 +23,9 @@ if TYPE_CHECKING:
     from console.control.loop import ControlLoop
     from console.control.roles import Roles
     from console.control.snapshot import Snapshot
+    from console.perception.depth import Depth
     from console.perception.prompts import PromptSet
+    from console.perception.segmenter import Segmenter
     from console.policy.runner import PolicyRunner
     from console.robot.model import RobotModel
     from console.sim.robot import SceneView
@@ -53,6 +55,11 @@ class ConsoleServices(Protocol):
 
     def set_prompts(self, client: viser.ClientHandle | None, client_id: int | None, prompts: PromptSet) -> bool:
         """Replace the prompts (posted to the loop as the client); False when the loop refused."""
+        ...
+
+    def recording_backends(self) -> tuple[Segmenter, Depth | None]:
+        """New segmenter and depth backends (None: the recording's camera depth) for segmenting an
+        imported recording (Record > Segment a recording); UserError when one cannot be built."""
         ...
 
     def facts(self) -> dict[str, str]:

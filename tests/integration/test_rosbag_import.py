@@ -5,7 +5,6 @@ preset, one epoch) and exported to LeRobot; every stream checked against what wa
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -16,200 +15,42 @@ import torch
 
 from console.cli import main
 from console.data.episodes import list_episodes, open_episode
-from console.perception.builtin import BuiltinSegmenter
 from console.perception.depth import relative_inverse_depth
-from console.perception.evaluation import auto_prompt, iou
+from console.perception.evaluation import iou
 from console.robot.model import CANONICAL_JOINTS
-from console.robot.ros.profile import PROFILE_DIR
 from console.robot.state import ARM_JOINTS, ObjectId
+from tests.fixtures.bags import (
+    COMMAND_START_S,
+    DEPTH,
+    JOINTS,
+    MS,
+    T0,
+    TACTILE,
+    TACTILE_GAIN,
+    TACTILE_INDEX,
+    TACTILE_ZERO,
+    Take,
+    command_value,
+    first_frame_clicks,
+    joint_value,
+    jpeg,
+    simulated_take,
+    tactile_raw,
+    write_bag,
+    write_profile,
+)
 
 torch.set_num_threads(1)
-
-T0 = 1_700_000_000 * 10**9  # ns, record time of the first message
-MS = 1_000_000
-CAMERA = "/torobo/head/see3cam_right/camera/color/image_raw/compressed"
-DEPTH = "/test/head/aligned_depth/image_raw"
-JOINTS = "/torobo/joint_states"
-TACTILE = "/torobo/gpio_state_controller/analog_io"
-BODY = "/torobo/online_joint_trajectory_controller/command"
-BODY_JOINTS = ("torso/joint_1", "torso/joint_2", "torso/joint_3", *ARM_JOINTS)
-TACTILE_INDEX, TACTILE_GAIN, TACTILE_ZERO = (10, 48), (2.0, 0.5), (0.25, 1.0)  # as in the test profile
-JS_HZ, CAMERA_HZ, TACTILE_HZ, COMMAND_HZ = 100, 15, 50, 20
-DURATION_S = 3.0
-CAMERA_START_S = 0.13  # the joint states start first: frames begin with the first image
-COMMAND_START_S = 0.6  # no command before: the frame's command is the measured angle
-TACTILE_GAP_S = (1.2, 1.7)  # the tactile stream drops out here
-
-
-def joint_value(j: int, t_s: np.ndarray | float) -> np.ndarray:
-    return 0.1 * (j % 7) - 0.3 + 0.4 * np.sin(1.3 * np.asarray(t_s) + 0.7 * j)
-
-
-def command_value(j: int, t_s) -> np.ndarray:
-    return joint_value(j, np.asarray(t_s) + 0.05) + 0.01
-
-
-def tactile_raw(t_s: float) -> np.ndarray:
-    data = np.arange(80, dtype=np.float64) * 0.01
-    data[TACTILE_INDEX[0]] = 3.0 + np.sin(t_s)
-    data[TACTILE_INDEX[1]] = 5.0 + 2.0 * np.cos(t_s)
-    return data
-
-
-@dataclass
-class Take:
-    """What the bags hold, as written (times in ns)."""
-
-    js_t: np.ndarray
-    cam_t: np.ndarray
-    rgb: list  # source images before JPEG
-    depth_mm: list
-    ids: list  # the renderer's object ids per camera frame
-    tactile_t: np.ndarray
-    command_t: np.ndarray
 
 
 @pytest.fixture(scope="module")
 def take(robot_model) -> Take:
-    from console.sim.expert import ScriptedExpert
-    from console.sim.scene import SceneCondition
-    from console.sim.world import DressingWorld
-
-    rng = np.random.default_rng(3)
-    condition = SceneCondition()
-    world, expert = DressingWorld(robot_model, condition, seed=0), ScriptedExpert(robot_model, condition, 0)
-    for _ in range(12):  # the take starts once the sock, in the hands, is in view
-        world.step(expert.act(world.last))
-    cam_t = T0 + ((CAMERA_START_S + np.arange(int((DURATION_S - CAMERA_START_S) * CAMERA_HZ)) / CAMERA_HZ) * 1e9
-                  ).astype(np.int64) + rng.integers(0, 4 * MS, int((DURATION_S - CAMERA_START_S) * CAMERA_HZ))
-    rgb, depth_mm, ids, sim_t = [], [], [], 0.0
-    for t in cam_t:
-        while sim_t + 0.05 <= (t - T0) / 1e9:  # the world moves at 20 Hz; the camera samples it
-            world.step(expert.act(world.last))
-            sim_t += 0.05
-        r = world.render(128)
-        rgb.append(r.rgb)
-        depth_mm.append(np.round(r.depth_m * 1000.0).astype(np.uint16))
-        ids.append(r.object_ids)
-    n_js = int(DURATION_S * JS_HZ) + 5
-    js_t = T0 + np.arange(n_js, dtype=np.int64) * (10**9 // JS_HZ) + rng.integers(0, 3 * MS, n_js)
-    tactile_t = T0 + np.arange(int(DURATION_S * TACTILE_HZ), dtype=np.int64) * (10**9 // TACTILE_HZ)
-    gap = (tactile_t >= T0 + TACTILE_GAP_S[0] * 1e9) & (tactile_t < T0 + TACTILE_GAP_S[1] * 1e9)
-    command_t = T0 + ((COMMAND_START_S + np.arange(int((DURATION_S - COMMAND_START_S) * COMMAND_HZ)) / COMMAND_HZ)
-                      * 1e9).astype(np.int64)
-    return Take(js_t, cam_t, rgb, depth_mm, ids, tactile_t[~gap], command_t)
-
-
-def jpeg(rgb: np.ndarray) -> np.ndarray:
-    ok, data = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92])
-    assert ok
-    return np.frombuffer(data.tobytes(), np.uint8)
-
-
-# -- writing bags with rosbags' writers ----------------------------------------------------------------
-class Messages:
-    """Messages of one typestore (ROS 1 headers carry a seq, ROS 2 ones do not)."""
-
-    def __init__(self, store):
-        self.ts = store
-        self.T = store.types
-
-    def header(self, t_ns: int):
-        stamp = self.T["builtin_interfaces/msg/Time"](sec=int(t_ns // 10**9), nanosec=int(t_ns % 10**9))
-        H = self.T["std_msgs/msg/Header"]
-        return H(seq=0, stamp=stamp, frame_id="") if "seq" in H.__dataclass_fields__ else H(stamp=stamp, frame_id="")
-
-    def joint_state(self, t_ns: int):
-        t_s = (t_ns - T0) / 1e9
-        names = [*CANONICAL_JOINTS, "some_other/joint"]
-        pos = np.array([joint_value(j, t_s) for j in range(len(names))], np.float64)
-        return self.T["sensor_msgs/msg/JointState"](header=self.header(t_ns), name=names, position=pos,
-                                                   velocity=np.zeros(0), effort=pos * 10.0)
-
-    def compressed(self, t_ns: int, rgb: np.ndarray):
-        return self.T["sensor_msgs/msg/CompressedImage"](header=self.header(t_ns), format="jpeg", data=jpeg(rgb))
-
-    def depth(self, t_ns: int, mm: np.ndarray):
-        h, w = mm.shape
-        return self.T["sensor_msgs/msg/Image"](header=self.header(t_ns), height=h, width=w, encoding="16UC1",
-                                               is_bigendian=0, step=2 * w,
-                                               data=np.frombuffer(mm.astype("<u2").tobytes(), np.uint8))
-
-    def tactile(self, t_ns: int):
-        layout = self.T["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
-        return self.T["std_msgs/msg/Float64MultiArray"](layout=layout, data=tactile_raw((t_ns - T0) / 1e9))
-
-    def command(self, t_ns: int):
-        t_s = (t_ns - T0) / 1e9
-        index = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
-        point = self.T["trajectory_msgs/msg/JointTrajectoryPoint"](
-            positions=np.array([command_value(index[n], t_s) for n in BODY_JOINTS]), velocities=np.zeros(0),
-            accelerations=np.zeros(0), effort=np.zeros(0),
-            time_from_start=self.T["builtin_interfaces/msg/Duration"](sec=0, nanosec=50 * MS))
-        return self.T["trajectory_msgs/msg/JointTrajectory"](header=self.header(t_ns), joint_names=list(BODY_JOINTS),
-                                                            points=[point])
-
-
-TYPES = {JOINTS: "sensor_msgs/msg/JointState", CAMERA: "sensor_msgs/msg/CompressedImage",
-         DEPTH: "sensor_msgs/msg/Image", TACTILE: "std_msgs/msg/Float64MultiArray",
-         BODY: "trajectory_msgs/msg/JointTrajectory"}
-
-
-def events(take: Take, m: Messages, skip: tuple[str, ...] = ()):
-    out = [(t, JOINTS, m.joint_state(int(t))) for t in take.js_t]
-    out += [(t, CAMERA, m.compressed(int(t), rgb)) for t, rgb in zip(take.cam_t, take.rgb, strict=True)]
-    out += [(t, DEPTH, m.depth(int(t), d)) for t, d in zip(take.cam_t, take.depth_mm, strict=True)]
-    out += [(t, TACTILE, m.tactile(int(t))) for t in take.tactile_t]
-    out += [(t, BODY, m.command(int(t))) for t in take.command_t]
-    return sorted((e for e in out if e[1] not in skip), key=lambda e: (e[0], e[1]))
-
-
-def write_bag(path: Path, take: Take, kind: str, skip: tuple[str, ...] = (), types: dict | None = None) -> Path:
-    from rosbags.rosbag1 import Writer as Writer1
-    from rosbags.rosbag2 import StoragePlugin
-    from rosbags.rosbag2 import Writer as Writer2
-    from rosbags.typesys import Stores, get_typestore
-
-    types = {**TYPES, **(types or {})}
-    if kind == "ros1":
-        store = get_typestore(Stores.ROS1_NOETIC)
-        writer, encode = Writer1(path), store.serialize_ros1
-    else:
-        store = get_typestore(Stores.ROS2_HUMBLE)
-        plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
-        writer, encode = Writer2(path, version=9, storage_plugin=plugin), store.serialize_cdr
-    m = Messages(store)
-    with writer:
-        conns = {}
-        for t, topic, msg in events(take, m, skip):
-            if topic not in conns:
-                conns[topic] = writer.add_connection(topic, types[topic], typestore=store)
-            writer.write(conns[topic], int(t), encode(msg, TYPES[topic]))
-    return path
+    return simulated_take(robot_model)
 
 
 @pytest.fixture(scope="module")
 def profile_file(tmp_path_factory) -> Path:
-    """The shipped torobo profile with a depth topic and a tactile calibration."""
-    text = (PROFILE_DIR / "torobo.toml").read_text()
-    text = text.replace("# depth_topic = \"/torobo/head/sr300/camera/aligned_depth_to_color/image_raw\"",
-                        f"depth_topic = \"{DEPTH}\"")
-    text = text.replace("index = [10, 48]", f"index = {list(TACTILE_INDEX)}")
-    text = text.replace("newtons_per_unit = [1.0, 1.0]", f"newtons_per_unit = {list(TACTILE_GAIN)}")
-    text = text.replace("zero = [0.0, 0.0]", f"zero = {list(TACTILE_ZERO)}")
-    assert DEPTH in text and str(list(TACTILE_GAIN)) in text
-    path = tmp_path_factory.mktemp("profile") / "lab.toml"
-    path.write_text(text)
-    return path
-
-
-def first_frame_clicks(take: Take) -> dict:
-    """An operator's clicks on the first image as the bag holds it (JPEG): one inside each object, then
-    more (+ or -) where the builtin segmenter's masks miss or spill, as an operator watching them would."""
-    image = cv2.imdecode(jpeg(take.rgb[0]), cv2.IMREAD_COLOR)[..., ::-1].copy()
-    truth = np.stack([take.ids[0] == ObjectId.SOCK, take.ids[0] == ObjectId.FOOT])
-    prompts, _ = auto_prompt(BuiltinSegmenter(), image, truth)
-    return prompts.to_json()
+    return write_profile(tmp_path_factory.mktemp("profile") / "lab.toml")
 
 
 # -- the round trip ----------------------------------------------------------------------------------
