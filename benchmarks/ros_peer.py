@@ -1,4 +1,4 @@
-"""A stand-in Dry-AIREC for the ROS tests, run as a child process so a test can kill it.
+"""A stand-in Dry-AIREC for the ROS tests and ``bench ros``, run as a child process so a test can kill it.
 
 It speaks to the console the way the real robot does, over one of two middlewares:
 - ``dds``: a cyclonedds participant with ROS 2 topic and type names (``rt/...``, ``..::dds_::.._``);
@@ -10,9 +10,11 @@ The robot: joint states at 100 Hz following each received JointTrajectory point 
 lag (tau 50 ms), a JPEG head camera at 20 Hz with its CameraInfo, the FSR analog array at 50 Hz. It
 counts what it receives (commands per topic, publishers on its command topics) and writes that with
 its joint angles to a JSON status file every 50 ms. It exits by itself after ``--lifetime`` seconds.
+Its stamps are its monotonic clock (one clock for all processes of a Linux machine): a command whose
+header stamp echoes a joint state's stamp gives the state-to-command latency (``bench ros``).
 
-    python -m tests.ros.peer dds --domain 17 --profile P --init Q.json --status S.json
-    python -m tests.ros.peer rosbridge --profile P --init Q.json --status S.json   # prints "PORT n"
+    python -m benchmarks.ros_peer dds --domain 17 --profile P --init Q.json --status S.json
+    python -m benchmarks.ros_peer rosbridge --profile P --init Q.json --status S.json   # prints "PORT n"
 """
 
 from __future__ import annotations
@@ -23,9 +25,12 @@ import base64
 import json
 import math
 import os
+import random
+import subprocess
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -54,6 +59,12 @@ class FakeRobot:
         self.steps = 0
         self.types = {topic.name: topic.type for _, topic in profile.topics()} | claimed_types
         self.start = time.monotonic()
+        self.latencies_ms: list[float] = []  # commands echoing a joint state's stamp: now - stamp
+
+    def on_echo(self, stamp: float) -> None:
+        if stamp > 0:
+            with self.lock:
+                self.latencies_ms.append((time.monotonic() - stamp) * 1e3)
 
     def on_command(self, topic: str, joint_names, positions) -> None:
         with self.lock:
@@ -72,6 +83,7 @@ class FakeRobot:
 
     def write_status(self) -> None:
         status = {"steps": self.steps, "commands": self.commands, "publishers": self.publishers,
+                  "latencies_ms": self.latencies_ms[-5000:],
                   "q": dict(zip(self.names, self.q.tolist(), strict=True)),
                   "target": dict(zip(self.names, self.target.tolist(), strict=True))}
         tmp = self.status_path.with_suffix(".tmp")
@@ -94,10 +106,12 @@ class FakeRobot:
 # ---- dds ------------------------------------------------------------------------------------------
 
 def run_dds(robot: FakeRobot, domain: int, lifetime: float) -> None:
+    from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState, WaitSet
     from cyclonedds.domain import DomainParticipant
     from cyclonedds.pub import DataWriter
     from cyclonedds.sub import DataReader
     from cyclonedds.topic import Topic
+    from cyclonedds.util import duration
 
     from console.robot.ros import dds_types as D
     from console.robot.ros.dds import ros_qos
@@ -118,15 +132,26 @@ def run_dds(robot: FakeRobot, domain: int, lifetime: float) -> None:
     tactile = writer(p.tactile.topic)
     readers = [(g.topic.name, DataReader(dp, Topic(dp, "rt" + g.topic.name, D.JointTrajectory), qos=ros_qos(False)))
                for g in p.groups]
-    header = D.Header(D.Time(0, 0), "")
+    waitset = WaitSet(dp)
+    for _, reader in readers:
+        waitset.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
+
+    def take_commands() -> None:  # on arrival (a waitset), so latencies are not rounded to the 100 Hz step
+        while time.monotonic() - robot.start < lifetime:
+            waitset.wait(duration(milliseconds=50))
+            for name, reader in readers:
+                for s in reader.take(N=64):
+                    if hasattr(s, "points") and s.points:
+                        robot.on_command(name, s.joint_names, s.points[0].positions)
+                        robot.on_echo(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9)
+                with robot.lock:
+                    robot.publishers[name] = len(reader.get_matched_publications())
+
+    threading.Thread(target=take_commands, daemon=True).start()
     period, next_t, k = 1.0 / RATE_HZ, time.monotonic(), 0
     while time.monotonic() - robot.start < lifetime:
-        for name, reader in readers:
-            for s in reader.take(N=64):
-                if hasattr(s, "points") and s.points:
-                    robot.on_command(name, s.joint_names, s.points[0].positions)
-            with robot.lock:
-                robot.publishers[name] = len(reader.get_matched_publications())
+        now = time.monotonic()
+        header = D.Header(D.Time(int(now), int((now % 1) * 1e9)), "")
         q = robot.step()
         if js.data_type is D.JointState:
             js.write(D.JointState(header, robot.names, q.tolist(), [0.0] * len(q), [0.1] * len(q)))
@@ -148,7 +173,7 @@ def run_dds(robot: FakeRobot, domain: int, lifetime: float) -> None:
 # ---- rosbridge ------------------------------------------------------------------------------------
 
 def _stamp() -> dict:
-    t = time.time()
+    t = time.monotonic()
     return {"secs": int(t), "nsecs": int((t % 1) * 1e9)}
 
 
@@ -176,6 +201,8 @@ async def rosbridge_server(robot: FakeRobot, lifetime: float) -> None:
                     m = msg.get("msg") or {}
                     points = m.get("points") or [{}]
                     robot.on_command(topic, m.get("joint_names", []), points[0].get("positions", []))
+                    stamp = (m.get("header") or {}).get("stamp") or {}
+                    robot.on_echo(stamp.get("secs", 0) + stamp.get("nsecs", 0) * 1e-9)
                 elif op == "call_service":
                     reply = {"op": "service_response", "id": msg.get("id"), "service": msg["service"]}
                     if msg["service"] == "/rosapi/topic_type":
@@ -215,6 +242,63 @@ async def rosbridge_server(robot: FakeRobot, lifetime: float) -> None:
             k += 1
             next_t += period
             await asyncio.sleep(max(0.0, next_t - time.monotonic()))
+
+
+# ---- starting one from a test or a benchmark ------------------------------------------------------
+
+LOOPBACK_DDS = (
+    "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
+    "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
+    "<MaxAutoParticipantIndex>20</MaxAutoParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers>"
+    "</Discovery></Domain></CycloneDDS>"
+)
+"""CYCLONEDDS_URI for loopback only: no multicast, the one peer address (notes/ros.md)."""
+
+
+@dataclass
+class PeerProcess:
+    transport: str
+    url: str  # what ``--ros-url`` takes to reach it
+    process: subprocess.Popen
+    status_path: Path
+
+    def status(self) -> dict:
+        """The peer's latest status file (written every 50 ms)."""
+        deadline = time.monotonic() + 10
+        while not self.status_path.exists():
+            if time.monotonic() > deadline:
+                raise RuntimeError("the ROS peer wrote no status")
+            time.sleep(0.02)
+        return json.loads(self.status_path.read_text())
+
+    def commands(self) -> int:
+        return sum(self.status()["commands"].values())
+
+    def kill(self) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+        self.process.wait(timeout=10)
+
+
+def start_peer(transport: str, q0: dict[str, float], folder: Path, profile: str | Path = "torobo",
+               domain: int | None = None, claim: tuple[str, ...] = (), lifetime_s: float = 300.0) -> PeerProcess:
+    """A peer child process on loopback (DDS on a random domain unless given; CYCLONEDDS_URI loopback-only)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    tag = f"{transport}-{os.getpid()}-{random.randrange(1 << 30)}"
+    init, status = folder / f"peer-{tag}-q0.json", folder / f"peer-{tag}-status.json"
+    init.write_text(json.dumps(q0))
+    domain = random.randint(1, 200) if domain is None else domain
+    cmd = [sys.executable, "-m", "benchmarks.ros_peer", transport, "--profile", str(profile), "--init", str(init),
+           "--status", str(status), "--domain", str(domain), "--lifetime", str(lifetime_s)]
+    for c in claim:
+        cmd += ["--claim-type", c]
+    env = dict(os.environ) | {"CYCLONEDDS_URI": os.environ.get("CYCLONEDDS_URI", LOOPBACK_DDS)}
+    proc = subprocess.Popen(cmd, cwd=Path(__file__).resolve().parents[1], stdout=subprocess.PIPE, text=True, env=env)
+    line = proc.stdout.readline().strip()  # the peer prints first thing, or dies (EOF): bounded
+    if not line:
+        raise RuntimeError(f"the {transport} peer did not start (exit {proc.wait(timeout=10)})")
+    url = f"dds://{domain}" if transport == "dds" else f"ws://127.0.0.1:{line.split()[1]}"
+    return PeerProcess(transport, url, proc, status)
 
 
 def main(argv: list[str] | None = None) -> int:

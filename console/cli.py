@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 from console.errors import UserError
 
-BENCHES = ("loop", "sim", "perception", "policy", "stream", "evaluate")
+BENCHES = ("loop", "sim", "perception", "policy", "stream", "evaluate", "ros")
 
 
 def float_list(text: str) -> list[float]:
@@ -150,7 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(module="benchmarks")
     b.add_argument("what", choices=BENCHES)
     b.add_argument("--json", action="store_true")
-    b.add_argument("--seconds", type=float, default=10.0, help="how long to measure (loop, stream)")
+    b.add_argument("--seconds", type=float, default=10.0, help="how long to measure (loop, stream, ros)")
     b.add_argument("--segmenter", choices=["builtin", "sam2", "oracle"], help="loop: the segmenter to run")
     b.add_argument("--sam2-model", help="loop: SAM2 hub id or local folder")
     b.add_argument("--depth", choices=["sim", "dam"], help="loop: the depth backend")
