@@ -7,8 +7,8 @@ which is what the control loop would have read; where a stream's samples lie fur
 ``GAP_S`` the episode's metadata lists the gap, per stream.
 
 - Time is the bag's record time: one clock for every topic (header stamps in lab bags are often zero
-  or on another clock). Ticks run from the first moment both the joint states and the camera have a
-  sample to the last sample of the earlier-ending of the two.
+  or on another clock). Ticks run from the first moment the joint states have named every arm
+  joint and the camera has an image to the last sample of the earlier-ending of the two.
 - A frame holds: the camera image (decoded as the ROS robot's camera is, ``robot/ros/images.py``:
   CompressedImage through ``cv2.imdecode``, raw rgb8/bgr8/mono8), arm angles and efforts (torques)
   from JointState by joint name (renamed by the profile), every joint of ours the bag has as
@@ -214,6 +214,7 @@ def plan_import(bag: Path, profile: RobotProfile, out_dir: Path) -> BagPlan:
         role_of = {c.id: s.role for s in present for c in by_topic[s.topic.name]}
         times: dict[str, list[int]] = {s.role: [] for s in present}
         names: list[str] = []
+        named_at = None  # record time when every arm joint has had a position (a robot may split them)
         efforts = True
         image_size = depth_size = None
         for conn, t, raw in reader.messages(connections=[c for s in present for c in by_topic[s.topic.name]]):
@@ -223,6 +224,8 @@ def plan_import(bag: Path, profile: RobotProfile, out_dir: Path) -> BagPlan:
                 msg = reader.deserialize(raw, conn.msgtype)
                 names += [n for n in map(profile.our_name, msg.name) if n not in names]
                 efforts = efforts and len(msg.effort) == len(msg.name)
+                if named_at is None and set(ARM_JOINTS) <= set(names):
+                    named_at = t
             elif role == "camera" and image_size is None:
                 image_size = decode_image(reader.deserialize(raw, conn.msgtype), conn.msgtype).shape[:2]
             elif role == "depth" and depth_size is None:
@@ -239,7 +242,7 @@ def plan_import(bag: Path, profile: RobotProfile, out_dir: Path) -> BagPlan:
     if depth_size is not None and depth_size != image_size:
         raise UserError(f"bag {bag}: depth images are {depth_size[1]}x{depth_size[0]}, the camera's "
                         f"{image_size[1]}x{image_size[0]}: the profile's depth_topic must be aligned to the camera")
-    start = max(t["joint_states"][0], t["camera"][0])
+    start = max(named_at, t["camera"][0])
     end = min(t["joint_states"][-1], t["camera"][-1])
     if end < start:
         raise UserError(f"bag {bag}: the joint states and the camera never overlap in time")

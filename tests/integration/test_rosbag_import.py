@@ -137,6 +137,27 @@ def test_import_segment_train_export(take, profile_file, tmp_path, capsys):
         np.testing.assert_array_equal(first, ep.array("rgb", 0, 1)[0])
 
 
+@pytest.mark.parametrize("encoding", ["bgr8", "rgb8"])
+def test_a_raw_camera_and_joint_states_split_over_two_messages(take, tmp_path, capsys, encoding):
+    bag = write_bag(tmp_path / "raw", take, "sqlite3", raw_camera=encoding, split_joints=True)
+    demos = tmp_path / "demos"
+    assert main(["import-bag", str(bag), "--profile", str(write_profile(tmp_path / "raw.toml", raw_camera=True)),
+                 "--out", str(demos)]) == 0
+    with open_episode(demos / "raw.h5") as ep:
+        start, end = take.cam_t[0], min(take.js_t[-1] + 1000, take.cam_t[-1])
+        ticks = start + np.arange((end - start) // (50 * MS) + 1) * 50 * MS
+        np.testing.assert_allclose(ep.array("t"), ticks / 1e9, rtol=0, atol=1e-6)
+        cam = latest(take.cam_t, ticks)
+        np.testing.assert_array_equal(ep.array("rgb"), np.stack([take.rgb[i] for i in cam]))  # lossless
+        left = latest(take.js_t, ticks)  # the left arm's messages come first, the rest 1 us later
+        rest = latest(take.js_t + 1000, ticks)
+        q = ep.array("q")
+        for k, joint in enumerate(ARM_JOINTS):
+            at = (take.js_t[left if joint.startswith("left_arm/") else rest] - T0) / 1e9
+            np.testing.assert_allclose(q[:, k], joint_value(CANONICAL_JOINTS.index(joint), at), atol=1e-6)
+    capsys.readouterr()
+
+
 def test_an_unsegmented_import_is_refused_by_train_in_one_line(take, tmp_path, capsys):
     """The shipped torobo profile (no depth topic) on a bag without depth: imported, unsegmented, and
     segmenting it without a depth backend is refused before anything is written."""
