@@ -113,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--data", default="sessions")
     x.add_argument("--out", required=True)
     x.add_argument("--include-trials", action="store_true")
+    x.add_argument("--video", action="store_true", help="the camera as AV1 video (LeRobot's default), not PNG")
 
     # --- import-bag -------------------------------------------------------------------------
     ib = sub.add_parser("import-bag", help="ROS 1 .bag / rosbag2 (sqlite3, MCAP) recordings as demo episodes")

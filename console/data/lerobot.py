@@ -12,7 +12,8 @@ command sent (14, rad), ``phase`` the phase label and ``observation.timestamp_mo
 time in seconds since the episode's first frame, float32 as LeRobot hands every float back (LeRobot's
 ``timestamp`` is ``frame_index / fps``, not measured; the absolute start is ``source_t0`` in the
 episode row). The head camera is stored as dtype ``image`` (PNG bytes inside the parquet, struct
-{bytes, path}), which LeRobot reads as it is.
+{bytes, path}, lossless), which LeRobot reads as it is, or with ``--video`` as LeRobot's default AV1
+video feature (``lerobot_video.py``).
 
 ``info.json`` holds only the keys LeRobot's ``DatasetInfo`` knows (0.7.1 warns on any other key and
 its editing tools drop them); what we add about the export is in ``meta/dressing_console.json``.
@@ -34,6 +35,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from console.data.episodes import list_episodes, open_episode
+from console.data.lerobot_video import VideoFiles, video_info
 from console.errors import UserError
 from console.robot.state import ARM_JOINTS
 
@@ -52,6 +54,8 @@ IMAGE_STATS_MAX_FRAMES = 100  # image stats from at most this many evenly spaced
 EXPORT_META_PATH = "meta/dressing_console.json"  # our notes on the export, outside info.json
 IMAGE_STORAGE = ("observation.images.head is dtype 'image': PNG bytes in the data parquet "
                  "(struct {bytes, path}), not video")
+VIDEO_STORAGE = ("observation.images.head is dtype 'video': AV1 (libsvtav1, yuv420p, g 2) as LeRobot's default, "
+                 "crf 4 (LeRobot's is 30): within 2 grey levels")
 
 TACTILE_NAMES = ["thumb_l", "thumb_r"]
 EFFORT_NAMES = [f"{j}_tau" for j in ARM_JOINTS]
@@ -82,11 +86,15 @@ EXTRA_OBSERVATIONS = ("observation.effort", "observation.tactile", "observation.
 torques and tactile already)."""
 
 
-def features(height: int, width: int, policy_inputs_only: bool = False) -> dict:
+def features(height: int, width: int, policy_inputs_only: bool = False, video_fps: int | None = None) -> dict:
     """The info.json feature spec for images of (height, width); ``policy_inputs_only`` leaves out
-    ``EXTRA_OBSERVATIONS``."""
+    ``EXTRA_OBSERVATIONS``; ``video_fps`` makes the camera a video feature (LeRobot's default AV1)."""
+    camera = {"dtype": "image", "shape": [height, width, 3], "names": ["height", "width", "channels"]}
+    if video_fps is not None:
+        camera = {**camera, "dtype": "video", "info": {"video.height": height, "video.width": width,
+                                                        **video_info(video_fps)}}
     user = {
-        IMAGE_KEY: {"dtype": "image", "shape": [height, width, 3], "names": ["height", "width", "channels"]},
+        IMAGE_KEY: camera,
         "observation.state": {"dtype": "float32", "shape": [len(STATE_NAMES)], "names": list(STATE_NAMES)},
         "observation.effort": {"dtype": "float32", "shape": [14], "names": list(EFFORT_NAMES)},
         "observation.tactile": {"dtype": "float32", "shape": [2], "names": list(TACTILE_NAMES)},
@@ -170,12 +178,13 @@ def _jsonable(stats: dict[str, dict[str, np.ndarray]]) -> dict:
 
 
 # -- export -----------------------------------------------------------------------------------
-def _episode_columns(ep, episode_index: int, start_index: int, fps: int) -> dict[str, np.ndarray | list]:
+def _episode_columns(ep, episode_index: int, start_index: int, fps: int,
+                     png: bool = True) -> dict[str, np.ndarray | list]:
     n = ep.num_frames
     q, tau, tactile = ep.array("q"), ep.array("tau"), ep.array("tactile")
     rgb = ep.array("rgb")
     images = []
-    for frame in rgb:
+    for frame in rgb if png else ():
         ok, png = cv2.imencode(".png", cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
         if not ok:
             raise UserError(f"{ep.path}: cannot encode a frame as PNG")
@@ -220,7 +229,7 @@ def _table(cols: dict, feats: dict, schema: pa.Schema) -> pa.Table:
 def _feature_stats(cols: dict, feats: dict) -> dict[str, dict[str, np.ndarray]]:
     out = {}
     for name, ft in feats.items():
-        if ft["dtype"] == "image":
+        if ft["dtype"] in ("image", "video"):
             out[name] = _image_stats(cols["_rgb"])
         else:
             v = np.asarray(cols[name])
@@ -273,10 +282,12 @@ def export_lerobot(
     *,
     progress: Callable[[str], None] = print,
     policy_inputs_only: bool = False,
+    video: bool = False,
 ) -> LeRobotExport:
     """Write ``episode_paths`` (finished episode files, all with the same image size) as a new LeRobot
     v3.0 dataset at ``out_dir`` (which must not exist or be empty). Built in a hidden sibling folder and
-    renamed at the end: a failure leaves no partial dataset."""
+    renamed at the end: a failure leaves no partial dataset. ``video``: the camera as AV1 video files
+    (``lerobot_video``) instead of PNG images in the parquet."""
     paths = [Path(p) for p in episode_paths]
     if not paths:
         raise UserError("no finished episodes to export")
@@ -295,8 +306,10 @@ def export_lerobot(
         sizes = ", ".join(sorted({f"{w}x{h}" for h, w in shapes.values()}))
         raise UserError(f"episodes have different image sizes ({sizes}); export each size separately")
     height, width = shapes[paths[0]]
-    feats = features(height, width, policy_inputs_only)
-    schema = _schema(feats)
+    if video and (height % 2 or width % 2):
+        raise UserError(f"--video needs an even image size (yuv420p), the episodes are {width}x{height}")
+    feats = features(height, width, policy_inputs_only, fps if video else None)
+    schema = _schema({k: f for k, f in feats.items() if f["dtype"] != "video"})  # videos are not in the parquet
 
     parent = out_dir.parent
     try:
@@ -305,7 +318,7 @@ def export_lerobot(
     except OSError as err:
         raise UserError(f"cannot write the export next to {out_dir}: {err.strerror}") from None
     try:
-        result = _write(paths, work, out_dir, fps, feats, schema, height, width, progress)
+        result = _write(paths, work, out_dir, fps, feats, schema, height, width, progress, video)
         if out_dir.exists():
             out_dir.rmdir()  # empty, checked above
         os.rename(work, out_dir)
@@ -319,21 +332,25 @@ def export_lerobot(
     return result
 
 
-def _write(paths, work: Path, out_dir: Path, fps, feats, schema, height, width, progress) -> LeRobotExport:
+def _write(paths, work: Path, out_dir: Path, fps, feats, schema, height, width, progress,
+           video: bool = False) -> LeRobotExport:
     limit = DATA_FILES_SIZE_IN_MB * 1024 * 1024
+    table_feats = {k: f for k, f in feats.items() if f["dtype"] != "video"}
+    videos = VideoFiles(work, VIDEO_PATH, IMAGE_KEY, fps, height, width, VIDEO_FILES_SIZE_IN_MB * 1024 * 1024,
+                        CHUNKS_SIZE) if video else None
     chunk, file_index, file_bytes = 0, 0, 0
     writer: pq.ParquetWriter | None = None
     data_files: list[Path] = []
     episode_rows: list[dict] = []
     per_episode_stats: list[dict[str, dict[str, np.ndarray]]] = []
-    all_cols: dict[str, list[np.ndarray]] = {k: [] for k, f in feats.items() if f["dtype"] != "image"}
+    all_cols: dict[str, list[np.ndarray]] = {k: [] for k, f in feats.items() if f["dtype"] not in ("image", "video")}
     total = 0
     for episode_index, path in enumerate(paths):
         with open_episode(path) as ep:
-            cols = _episode_columns(ep, episode_index, total, fps)
+            cols = _episode_columns(ep, episode_index, total, fps, png=not video)
             meta_json = json.dumps(asdict(ep.meta), default=str)
             t0 = float(ep.array("t")[0])
-        table = _table(cols, feats, schema)
+        table = _table(cols, table_feats, schema)
         if writer is not None and file_bytes + table.nbytes > limit:
             writer.close()
             writer = None
@@ -367,6 +384,12 @@ def _write(paths, work: Path, out_dir: Path, fps, feats, schema, height, width, 
             "source_meta": meta_json,
             "source_t0": t0,
         }
+        if videos is not None:
+            span = videos.append(cols["_rgb"])
+            row |= {f"videos/{IMAGE_KEY}/chunk_index": span.chunk_index,
+                    f"videos/{IMAGE_KEY}/file_index": span.file_index,
+                    f"videos/{IMAGE_KEY}/from_timestamp": span.from_timestamp,
+                    f"videos/{IMAGE_KEY}/to_timestamp": span.to_timestamp}
         for feat, d in st.items():
             for s, v in d.items():
                 row[f"stats/{feat}/{s}"] = v.tolist()
@@ -375,6 +398,8 @@ def _write(paths, work: Path, out_dir: Path, fps, feats, schema, height, width, 
         progress(f"export: episode {episode_index + 1}/{len(paths)} {path.name} ({n} frames)")
     if writer is not None:
         writer.close()
+    if videos is not None:
+        videos.close()
 
     stats = {k: _stats(np.concatenate(v)) for k, v in all_cols.items()}
     stats[IMAGE_KEY] = _aggregate_image_stats([s[IMAGE_KEY] for s in per_episode_stats])
@@ -399,13 +424,13 @@ def _write(paths, work: Path, out_dir: Path, fps, feats, schema, height, width, 
         "fps": fps,
         "splits": {"train": f"0:{len(paths)}"},
         "data_path": DATA_PATH,
-        "video_path": None,
+        "video_path": VIDEO_PATH if video else None,
         "features": feats,
     }
     (meta / "info.json").write_text(json.dumps(info, indent=4))
     ours = {
         "exported_by": "dressing-console",
-        "image_storage": IMAGE_STORAGE,
+        "image_storage": VIDEO_STORAGE if video else IMAGE_STORAGE,
         "timestamp_monotonic": "seconds since the episode's first frame; absolute start in source_t0",
         "image_stats_rule": "LeRobot 0.7.1 aggregate_feature_stats (quantile envelope over episodes)",
         "state_names": list(STATE_NAMES),
@@ -415,7 +440,7 @@ def _write(paths, work: Path, out_dir: Path, fps, feats, schema, height, width, 
 
 
 def run_cli(args) -> int:
-    """``dressing-console export lerobot --data DIR --out DIR [--include-trials]``."""
+    """``dressing-console export lerobot --data DIR --out DIR [--include-trials] [--video]``."""
     data = Path(args.data)
     if not data.is_dir():
         raise UserError(f"data folder {data} does not exist")
@@ -433,5 +458,5 @@ def run_cli(args) -> int:
     if not paths:
         where = " or ".join(str(f) for f, _ in folders)
         raise UserError(f"no finished episodes in {where}")
-    export_lerobot(paths, Path(args.out))
+    export_lerobot(paths, Path(args.out), video=getattr(args, "video", False))
     return 0

@@ -222,3 +222,57 @@ def test_an_export_for_policy_training_has_only_what_policies_read(demos, tmp_pa
     src = source(demos)
     np.testing.assert_array_equal(np.array(data.column("observation.state").to_pylist(), np.float32),
                                   np.concatenate([src["q"], src["tau"], src["tactile"]], axis=1))
+
+
+def test_video_export_writes_lerobots_default_av1_features(tmp_path):
+    from console.data.lerobot_video import decode_frames
+
+    paths = [write_episode(tmp_path / "demos" / f"demo_{i}.h5", n, seed=i, h=48, w=64)
+             for i, n in enumerate(LENGTHS)]
+    out = tmp_path / "video"
+    export_lerobot(paths, out, fps=20, progress=lambda _: None, video=True)
+    info = json.loads((out / "meta" / "info.json").read_text())
+    head = info["features"]["observation.images.head"]
+    assert head["dtype"] == "video" and head["shape"] == [48, 64, 3]
+    assert head["info"] == {"video.height": 48, "video.width": 64, "video.fps": 20, "video.codec": "av1",
+                            "video.pix_fmt": "yuv420p", "video.is_depth_map": False, "video.channels": 3,
+                            "has_audio": False}
+    assert info["video_path"] == lerobot.VIDEO_PATH
+    data = pq.read_table(out / "data" / "chunk-000" / "file-000.parquet")
+    assert "observation.images.head" not in data.column_names and data.num_rows == sum(LENGTHS)
+    eps = pq.read_table(out / "meta" / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
+    key = "videos/observation.images.head"
+    assert [(e[f"{key}/from_timestamp"], e[f"{key}/to_timestamp"]) for e in eps] == [
+        (0.0, 12 / 20), (12 / 20, 19 / 20), (19 / 20, 28 / 20)]
+    assert all(e[f"{key}/chunk_index"] == 0 and e[f"{key}/file_index"] == 0 for e in eps)
+    mp4 = out / "videos" / "observation.images.head" / "chunk-000" / "file-000.mp4"
+    frames = decode_frames(mp4)
+    src = source(paths)["rgb"]
+    assert frames.shape == src.shape
+    def grey(rgb):
+        return np.stack([cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in rgb]).astype(int)
+
+    err = np.abs(grey(frames) - grey(src)).reshape(len(src), -1).mean(1)
+    assert err.max() <= 2.0, f"each frame decodes within 2 grey levels on average, worst {err.max():.2f}"
+    rgb_err = np.abs(frames.astype(int) - src.astype(int)).reshape(len(src), -1).mean(1)
+    assert rgb_err.max() <= 3.0, f"colour is halved in resolution (yuv420p), not lost: {rgb_err.max():.2f}"
+    stats = json.loads((out / "meta" / "stats.json").read_text())["observation.images.head"]
+    np.testing.assert_allclose(np.array(stats["max"]).ravel(), src.reshape(-1, 3).max(0) / 255)  # of the source
+    ours = json.loads((out / lerobot.EXPORT_META_PATH).read_text())
+    assert "AV1" in ours["image_storage"]
+
+
+def test_video_export_needs_an_even_frame_size(tmp_path):
+    odd = [write_episode(tmp_path / "demos" / "demo_0.h5", 4, h=25, w=32)]
+    with pytest.raises(UserError, match="--video needs an even image size"):
+        export_lerobot(odd, tmp_path / "out", progress=lambda _: None, video=True)
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_cli_exports_video_with_video(demos, tmp_path):
+    from console.cli import main
+
+    assert main(["export", "lerobot", "--data", str(tmp_path / "data"), "--out", str(tmp_path / "v"), "--video"]) == 0
+    info = json.loads((tmp_path / "v" / "meta" / "info.json").read_text())
+    assert info["features"]["observation.images.head"]["dtype"] == "video"
+    assert (tmp_path / "v" / "videos" / "observation.images.head" / "chunk-000" / "file-000.mp4").stat().st_size > 0
