@@ -10,6 +10,10 @@ learned policy ignored the camera). Both of the paper's motion patterns appear: 
 ``parallel`` (both thumbs advance together); around the heel, where the friction is highest, the
 thumbs ``alternate`` (one leads by a centimetre or two, swapping every half second). A seeded rng adds
 waypoint and timing noise. ``ExpertKnobs`` perturb the motion so each failure rule of the sock model can be provoked.
+
+The expert reads the trial's truth: the foot frame of every world step (placement, yaw, angle and the
+ankle's give), and the trial's ``TrialVariation`` (the foot's shape, where the thumbs grip the
+opening), drawn from the same (condition, seed) as the world's unless it is handed one.
 """
 
 from __future__ import annotations
@@ -23,11 +27,15 @@ from console.robot.ik import DualArmIK
 from console.robot.state import THUMB_TIP_FRAMES
 from console.sim.joints import DT
 from console.sim.scene import FootModel, SceneCondition
+from console.sim.variation import TrialVariation, draw_variation
 
 # segment durations in ticks (before timing noise and the speed knob)
 GATHER_TICKS, APPROACH_TICKS, STRETCH_TICKS, TOE_HEEL_TICKS, HEEL_ANKLE_TICKS = 25, 25, 20, 85, 45
 APPROACH_START_M, APPROACH_END_M = -0.15, -0.05  # arc length of the opening centre (beyond the toe)
 STRETCH_OVER_REQUIRED = 1.12  # the expert's opening width over the largest required width
+FINAL_OVERSHOOT_M = 0.006  # the slide aims this far past the end of the sock path
+FEEDBACK_GAIN = 0.3  # of the measured thumb-tip error added to the aim each tick, from the stretch on
+FEEDBACK_MAX_M = 0.02  # the most the aim moves off the plan
 ALTERNATE_LEAD_M = 0.016  # thumb lead in the alternating pattern
 ALTERNATE_SWAP_TICKS = 10
 ALTERNATE_BAND_M = (0.05, 0.04)  # alternate from this far before the heel to this far after it
@@ -87,16 +95,20 @@ class ScriptedExpert:
     """The expert for one episode: ``act(step)`` -> joint targets (n,) each tick, then it holds."""
 
     def __init__(self, model, condition: SceneCondition, seed: int = 0, knobs: ExpertKnobs | None = None,
-                 ik: DualArmIK | None = None) -> None:
+                 ik: DualArmIK | None = None, variation: TrialVariation | None = None) -> None:
         self.model = model
         self.ik = ik or DualArmIK(model)
         self.knobs = knobs or ExpertKnobs()
-        self.reset(condition, seed)
+        self.reset(condition, seed, variation)
 
-    def reset(self, condition: SceneCondition, seed: int = 0) -> None:
+    def reset(self, condition: SceneCondition, seed: int = 0, variation: TrialVariation | None = None) -> None:
         self.condition = condition
-        self.foot = FootModel.of(condition)
-        self.reference_foot = FootModel.of(replace(condition, **GATHER_REFERENCE))
+        self.variation = draw_variation(condition, seed) if variation is None else variation
+        self.foot = FootModel.of(condition, self.variation)
+        self.rest_width = self.foot.rest_width * self.variation.grip_rest_width_scale
+        # the nominal reference foot: the pre-pose is the same whatever the trial drew
+        self.reference_foot = FootModel.of(replace(condition, foot_breadth_ratio=None, foot_height_scale=None,
+                                                   **GATHER_REFERENCE))
         rng = np.random.default_rng([int(seed), 0x5EC])
         k = self.knobs
         durations = np.array([GATHER_TICKS, APPROACH_TICKS, STRETCH_TICKS,
@@ -114,6 +126,8 @@ class ScriptedExpert:
         self._start_q: np.ndarray | None = None
         self._mid_q: np.ndarray | None = None
         self._reference: dict[str, np.ndarray] | None = None
+        self._aimed: np.ndarray | None = None  # (2, 3) the plan's thumb tips of the last tick
+        self._correction = np.zeros((2, 3))  # what the aim adds to the plan
 
     @property
     def finish_tick(self) -> int:
@@ -122,9 +136,9 @@ class ScriptedExpert:
     def plan(self, tick: int) -> ThumbPlan:
         """The opening's plan at a tick (a pure function of the tick, the foot and the noise)."""
         f, k, b = self.foot, self.knobs, self.bounds
-        w_rest = f.rest_width
+        w_rest = self.rest_width
         w_full = STRETCH_OVER_REQUIRED * f.max_required_width * k.stretch
-        s_toe_end, s_final = f.s_heel + 0.005, f.s_end + 0.006
+        s_toe_end, s_final = f.s_heel + 0.005, f.s_end + FINAL_OVERSHOOT_M
         lift, lead, pattern = 0.0, 0.0, "parallel"
         width = w_full
         if tick < b[1]:
@@ -158,6 +172,7 @@ class ScriptedExpert:
         c = f.path_point(p.s) + self.offset + np.array([0.0, p.lateral, 0.0]) + f.path_up(p.s) * p.lift
         # left thumb is on the world's +y side, which is the foot frame's -y
         side = np.array([math.sin(p.tilt), -math.cos(p.tilt), 0.0])
+        c = c - side * self.variation.grip_offset_m  # the opening sits off the thumbs' midpoint
         half = p.width / 2
         if self.knobs.squeeze_m and tick < self.bounds[2]:
             half = max(half - self.knobs.squeeze_m, -half)
@@ -221,9 +236,27 @@ class ScriptedExpert:
             if self._reference is None:  # the same every approach tick of the episode
                 self._reference = self._reference_goal()
             goal = {k: (1.0 - u) * self._reference[k] + u * v for k, v in goal.items()}
+        else:
+            goal = self._corrected(goal, getattr(step, "thumbs", None))
         res = self.ik.solve(self._last_q, goal, max_iters=IK_ITERS, dt=DT)
         self._last_q = res.q
         return res.q.copy()
+
+    def _corrected(self, goal: dict[str, np.ndarray], thumbs: np.ndarray | None) -> dict[str, np.ndarray]:
+        """The goal moved by the integral of the thumb tips' tracking error (measured against the last
+        tick's plan): under the sock's pull the compliant joint 7 gives way, and near the top of the
+        shin the friction can hold a tighter sock's opening back short of the ankle, as a
+        demonstrator's hands would feel and push through."""
+        if thumbs is not None and self._aimed is not None:
+            self._correction += FEEDBACK_GAIN * (self._aimed - np.asarray(thumbs, dtype=float))
+            norms = np.linalg.norm(self._correction, axis=1, keepdims=True)
+            self._correction *= np.minimum(1.0, FEEDBACK_MAX_M / np.maximum(norms, 1e-12))
+        self._aimed = np.stack([goal[f] for f in THUMB_TIP_FRAMES])
+        out = dict(goal)
+        for k, frames in enumerate(zip(THUMB_TIP_FRAMES, HAND_FRAMES, PALM_FRAMES, strict=True)):
+            for f in frames:
+                out[f] = goal[f] + self._correction[k]
+        return out
 
     def _reference_goal(self, width: float | None = None) -> dict[str, np.ndarray]:
         """The common pre-pose: where the gather ends in front of the reference foot (this foot's opening width)."""

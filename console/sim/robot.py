@@ -187,14 +187,16 @@ class SimRobot(Robot):
         return self._world
 
     def set_condition(self, condition: SceneCondition) -> None:
-        """Queue a new scene condition; applied (with a scene reset) at the next read/command."""
+        """Queue a new scene condition; applied (with a scene reset, and the next seed: a new trial)
+        at the next read/command."""
         if not isinstance(condition, SceneCondition):
             raise TypeError("set_condition needs a SceneCondition")
         with self._lock:
             self._pending.append(("condition", condition))
 
     def reset_scene(self, seed: int | None = None) -> None:
-        """Queue a scene reset: fresh sock in the hands, robot back at dressing_home."""
+        """Queue a scene reset: fresh sock in the hands, robot back at dressing_home. Without a seed
+        the next one (the last seed + 1), so each reset is a new trial with its own variation."""
         with self._lock:
             self._pending.append(("reset", seed))
 
@@ -205,13 +207,14 @@ class SimRobot(Robot):
         w = self._world
         if frame is None or w is None:
             return None
-        foot = w.foot if w.condition == frame.condition else type(w.foot).of(frame.condition)
+        same = (w.condition, w.variation) == (frame.condition, frame.variation)
+        foot = w.foot if same else type(w.foot).of(frame.condition, frame.variation)
         sock = frame.sock
         return SceneView(
             condition=frame.condition,
-            foot=tuple(foot.shapes(frame.T_world_foot, frame.condition.skin_rgb)),
+            foot=tuple(foot.shapes(frame.T_world_foot, frame.variation.skin(frame.condition))),
             footrest=footrest_shape(),
-            sock=tuple(sock_shapes(foot, frame.T_world_foot, frame.thumbs, sock)),
+            sock=tuple(sock_shapes(foot, frame.T_world_foot, frame.thumbs, sock, frame.variation)),
             opening_centre=frame.thumbs.mean(axis=0),
             opening_width=float(sock.width),
             phase=sock.phase,
@@ -226,7 +229,7 @@ class SimRobot(Robot):
         if not ops or self._world is None:
             return
         w = self._world
-        condition, seed = w.condition, None
+        condition, seed = w.condition, w.seed + 1
         for kind, value in ops:
             if kind == "condition":
                 condition = value

@@ -13,12 +13,16 @@ import functools
 import math
 import zlib
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from console.errors import UserError
 from console.robot.state import ObjectId
 from console.sim.shapes import Shape, frame_from_axis
+
+if TYPE_CHECKING:
+    from console.sim.variation import TrialVariation
 
 FOOTREST_TOP_Z = 0.45  # m, the paper's seat and footrest height
 HEEL_X = 0.52  # m, heel contact in front of the base centre (reachable band 0.45-0.65, notes/airec.md)
@@ -148,17 +152,24 @@ class SceneCondition:
 
 @dataclass(frozen=True)
 class FootModel:
-    """The parametric foot of one condition: dimensions (m), the sock path, and the pose on the footrest.
+    """The parametric foot of one trial: dimensions (m), the sock path, and the pose on the footrest.
 
     The sock path runs in the foot frame from the toe tip (s = 0) back to the heel (s = ``s_heel``), then
     up the shin to ``s_end``; it extends straight beyond the toe for s < 0 (the approach). It passes
-    through the middle of each cross-section, where the opening's centre goes.
+    through the middle of each cross-section, where the opening's centre goes. ``breadth_ratio`` and
+    ``height_scale`` shape the foot for its length (the girth the sock must pass grows with both);
+    ``heel_offset`` (x, y m on the footrest) and ``yaw_rad`` (about the vertical) place it.
     """
 
     length: float  # L, m
     angle_rad: float
+    breadth_ratio: float = FOOT_BREADTH_RATIO
+    height_scale: float = 1.0
+    heel_offset: tuple[float, float] = (0.0, 0.0)
+    yaw_rad: float = 0.0
     breadth: float = field(init=False)
     heel_breadth: float = field(init=False)
+    girth_scale: float = field(init=False)  # the cross-sections' girth over the nominal foot's
     ankle_radius: float = field(init=False)
     calf_radius: float = field(init=False)
     path: np.ndarray = field(init=False)  # (3, 3) toe tip, heel, shin end in the foot frame
@@ -171,23 +182,37 @@ class FootModel:
     def __post_init__(self) -> None:
         L = self.length
         mm = L * 1000.0
+        h = self.height_scale
+        widen = self.breadth_ratio / FOOT_BREADTH_RATIO
         put = functools.partial(object.__setattr__, self)
-        put("breadth", 0.376 * L)
-        put("heel_breadth", 0.269 * L)
+        put("breadth", self.breadth_ratio * L)
+        put("heel_breadth", HEEL_BREADTH_RATIO * L * widen)
+        put("girth_scale", 0.5 * (widen + h))  # an ellipse's girth grows about with the mean of its axes
         put("ankle_radius", (82.6 + 0.541 * mm) / 1000.0 / (2 * math.pi))
         put("calf_radius", (168.7 + 0.826 * mm) / 1000.0 / (2 * math.pi))
         tilt = math.radians(SHIN_TILT_DEG)
         shin = np.array([-math.sin(tilt), 0.0, math.cos(tilt)])
-        toe = np.array([0.92 * L, 0.0, 0.05 * L])
-        heel = np.array([0.04 * L, 0.0, 0.15 * L])
+        toe = np.array([0.92 * L, 0.0, 0.05 * L * h])
+        heel = np.array([0.04 * L, 0.0, 0.15 * L * h])
         put("shin_dir", shin)
         put("path", np.stack([toe, heel, heel + self.SHIN_TRAVEL * shin]))
         put("s_heel", float(np.linalg.norm(heel - toe)))
         put("s_end", self.s_heel + self.SHIN_TRAVEL)
 
     @classmethod
-    def of(cls, condition: SceneCondition) -> FootModel:
-        return cls(condition.foot_length_m, math.radians(condition.foot_angle_deg))
+    def of(cls, condition: SceneCondition, variation: TrialVariation | None = None) -> FootModel:
+        """The foot of a condition; with a trial's variation, placed and shaped as that trial drew it.
+
+        A shape the condition fixes (a participant's) wins over the nominal one; without a variation
+        the foot is nominal: on the footrest's mark at the condition's angle."""
+        breadth = condition.foot_breadth_ratio or FOOT_BREADTH_RATIO
+        height = condition.foot_height_scale or 1.0
+        if variation is None:
+            return cls(condition.foot_length_m, math.radians(condition.foot_angle_deg), breadth, height)
+        lo, hi = FOOT_ANGLE_RANGE_DEG
+        angle = min(max(condition.foot_angle_deg + variation.angle_offset_deg, lo), hi)
+        return cls(condition.foot_length_m, math.radians(angle), variation.foot_breadth_ratio or breadth,
+                   variation.foot_height_scale or height, variation.heel_offset_m, math.radians(variation.yaw_deg))
 
     # ------------------------------------------------------------------ path
     def path_point(self, s: float) -> np.ndarray:
@@ -236,7 +261,8 @@ class FootModel:
         return best_s, p_foot - self.path_point(best_s)
 
     def required_width(self, s: float) -> float:
-        """Opening width (m) the sock needs at arc length s: the girth profile less 15 % fabric stretch."""
+        """Opening width (m) the sock needs at arc length s: the girth profile (scaled by this foot's
+        girth over the nominal one's) less 15 % fabric stretch."""
         L = self.length
         if abs(s - self.s_heel) <= 0.04:
             profile = 1.1  # the heel-ankle girth is the largest
@@ -245,7 +271,7 @@ class FootModel:
             profile = 0.75 + 0.25 * float(np.clip(1.0 - abs(x / L - 0.55) / 0.45, 0.0, 1.0))
         else:
             profile = 0.95
-        return 2.0 * 0.19 * L * profile * 0.85
+        return 2.0 * 0.19 * L * profile * 0.85 * self.girth_scale
 
     @property
     def rest_width(self) -> float:
@@ -254,7 +280,7 @@ class FootModel:
 
     @property
     def max_required_width(self) -> float:
-        return 2.0 * 0.19 * self.length * 1.1 * 0.85
+        return 2.0 * 0.19 * self.length * 1.1 * 0.85 * self.girth_scale
 
     # ------------------------------------------------------------------ pose and shapes
     def T_world_foot(self, deflection_rad: float = 0.0) -> np.ndarray:
@@ -264,7 +290,10 @@ class FootModel:
         T[:3, 0] = (-math.cos(a), 0.0, math.sin(a))
         T[:3, 2] = (math.sin(a), 0.0, math.cos(a))
         T[:3, 1] = np.cross(T[:3, 2], T[:3, 0])
-        T[:3, 3] = (HEEL_X, 0.0, FOOTREST_TOP_Z)
+        if self.yaw_rad:
+            c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+            T[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ T[:3, :3]
+        T[:3, 3] = (HEEL_X + self.heel_offset[0], self.heel_offset[1], FOOTREST_TOP_Z)
         return T
 
     def shapes(self, T_world_foot: np.ndarray, skin_rgb: tuple[float, float, float]) -> list[Shape]:
@@ -281,12 +310,13 @@ class FootModel:
             return Shape(kind, T_world_foot @ T, tuple(float(v) for v in semi), skin_rgb, fid, name)
 
         sh = self.shin_dir
-        ankle_base = np.array([0.17 * L, 0.0, 0.10 * L])
+        h = self.height_scale
+        ankle_base = np.array([0.17 * L, 0.0, 0.10 * L * h])
         ankle_len = 0.15
         return [
-            at((0.13 * L, 0.0, 0.10 * L), (0.15 * L, 0.5 * self.heel_breadth, 0.10 * L), "heel"),
-            at((0.52 * L, 0.0, 0.095 * L), (0.40 * L, 0.5 * self.breadth, 0.095 * L), "forefoot"),
-            at((0.33 * L, 0.0, 0.15 * L), (0.25 * L, 0.42 * self.breadth, 0.11 * L), "instep"),
+            at((0.13 * L, 0.0, 0.10 * L * h), (0.15 * L, 0.5 * self.heel_breadth, 0.10 * L * h), "heel"),
+            at((0.52 * L, 0.0, 0.095 * L * h), (0.40 * L, 0.5 * self.breadth, 0.095 * L * h), "forefoot"),
+            at((0.33 * L, 0.0, 0.15 * L * h), (0.25 * L, 0.42 * self.breadth, 0.11 * L * h), "instep"),
             at(ankle_base + sh * ankle_len / 2, (self.ankle_radius, self.ankle_radius * 1.1, ankle_len / 2),
                "ankle", kind="cylinder", axis=sh),
             at(ankle_base + sh * 0.30, (self.calf_radius, self.calf_radius, 0.17), "calf", axis=sh),

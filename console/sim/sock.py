@@ -67,10 +67,17 @@ class SockState:
 
 
 class SockModel:
-    """The rules for one foot. Stateless: ``step`` maps (state, thumbs) to the next state."""
+    """The rules for one foot. Stateless: ``step`` maps (state, thumbs) to the next state.
 
-    def __init__(self, foot: FootModel) -> None:
+    How the thumbs grip the opening: ``grip_offset_m`` puts the opening's centre off the thumbs'
+    midpoint along the line from the right thumb to the left (one thumb took more fabric), and
+    ``rest_width_scale`` is the unstretched opening as gripped over the nominal (more or less fabric
+    folded between the thumbs)."""
+
+    def __init__(self, foot: FootModel, grip_offset_m: float = 0.0, rest_width_scale: float = 1.0) -> None:
         self.foot = foot
+        self.grip_offset_m = float(grip_offset_m)
+        self.rest_width = foot.rest_width * float(rest_width_scale)
 
     def initial(self, thumbs_foot: np.ndarray) -> SockState:
         """The state with the sock in the hands before any motion."""
@@ -78,16 +85,16 @@ class SockModel:
 
     def _geometry(self, st: SockState, thumbs: np.ndarray, contact: bool) -> SockState:
         pl, pr = thumbs
-        c = (pl + pr) / 2
         w = float(np.linalg.norm(pl - pr))
+        c = (pl + pr) / 2 + (pl - pr) / max(w, 1e-6) * self.grip_offset_m
         tilt = abs(float(pl[0] - pr[0])) / max(w, 1e-6)
         if contact:
             s_cmd, off = self.foot.project(c, st.progress - WINDOW_BACK_M, st.progress + WINDOW_AHEAD_M)
         else:
             s_cmd, off = self.foot.project(c, -np.inf, TOE_PHASE_END_M)
         lift = float(off @ self.foot.path_up(s_cmd))
-        held = st.held or w <= HOLD_WIDTH_PER_REST * self.foot.rest_width
-        return replace(st, s_cmd=s_cmd, width=w, stretch=w / self.foot.rest_width, tilt=tilt,
+        held = st.held or w <= HOLD_WIDTH_PER_REST * self.rest_width
+        return replace(st, s_cmd=s_cmd, width=w, stretch=w / self.rest_width, tilt=tilt,
                        lateral=abs(float(off[1])), lift=lift, held=held)
 
     def phase_of(self, s: float, contact: bool) -> Phase:
@@ -163,7 +170,7 @@ class SockModel:
         pl, pr = thumbs_foot
         w = max(float(np.linalg.norm(pl - pr)), 1e-6)
         u = (pr - pl) / w
-        strain = max(0.0, w / self.foot.rest_width - 1.0)
+        strain = max(0.0, w / self.rest_width - 1.0)
         T = HOOP_K_N * strain
         F = np.stack([T * u, -T * u])
         if st.contact and st.failure is None and st.phase != Phase.DONE and st.s_cmd >= st.progress - 0.005:

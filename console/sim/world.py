@@ -3,8 +3,10 @@
 ``DressingWorld.step(q_target)`` is one control tick: the joints move toward the target (joints.py),
 the thumb tips' positions in the foot frame advance the sock (sock.py), the sock's forces act back on
 the thumbs (tactile), on the joints (tau = inverse dynamics - J^T F) and on the foot (it pitches about
-the heel with the condition's ankle stiffness). The only randomness is the episode's seeded rng, so the
-same (condition, seed, commands) give a byte-identical episode. Rendering is separate and optional.
+the heel with the trial's ankle stiffness). Each episode is one trial: ``reset`` draws its
+``TrialVariation`` from (condition, seed) unless given one (``NOMINAL``: the bare condition). The only
+randomness is seeded, so the same (condition, seed, commands) give a byte-identical episode, images
+included. Rendering is separate and optional.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from console.sim.sock import (
     SockModel,
     SockState,
 )
+from console.sim.variation import NOMINAL, TrialVariation, draw_variation, expose
 
 MAX_ANKLE_DEFLECTION_RAD = math.radians(6.0)
 ANKLE_LAG = 0.5  # fraction of the way to the static deflection per tick
@@ -63,33 +66,46 @@ class SceneFrame:
     T_world_foot: np.ndarray
     thumbs: np.ndarray  # (2, 3) world
     sock: SockState
+    variation: TrialVariation = NOMINAL
 
 
 class DressingWorld:
     """The simulated robot in the dressing scene. Not thread-safe: one thread steps it."""
 
     def __init__(self, model, condition: SceneCondition | None = None, seed: int = 0,
-                 q0: np.ndarray | None = None) -> None:
+                 q0: np.ndarray | None = None, variation: TrialVariation | None = None) -> None:
         self.model = model
         self.servo = JointServo(model, DT)
         self.dt = DT
         self._data = model.new_data()
         self._renderers: dict[tuple[int, int], Renderer] = {}
         self._arm_caps = _arm_capsule_specs(model)
-        self.reset(condition or SceneCondition(), seed, q0)
+        self.reset(condition or SceneCondition(), seed, q0, variation)
 
     # ------------------------------------------------------------------ episode
     def reset(self, condition: SceneCondition | None = None, seed: int | None = None,
-              q0: np.ndarray | None = None) -> WorldStep:
-        """Start an episode: robot at ``q0`` (default dressing_home), a fresh sock in its hands."""
+              q0: np.ndarray | None = None, variation: TrialVariation | None = None) -> WorldStep:
+        """Start an episode: a fresh sock in the hands, the trial's variation applied (drawn from
+        (condition, seed) unless given), the arms at ``q0`` or at dressing_home moved by the variation."""
         if condition is not None:
             self.condition = condition
         if seed is not None:
             self.seed = int(seed)
-        self.foot = FootModel.of(self.condition)
-        self.sock_model = SockModel(self.foot)
+        v = self.variation = draw_variation(self.condition, self.seed) if variation is None else variation
+        self.foot = FootModel.of(self.condition, v)
+        self.sock_model = SockModel(self.foot, v.grip_offset_m, v.grip_rest_width_scale)
+        self.ankle_stiffness = v.ankle_stiffness(self.condition)
         self.rng = np.random.default_rng(self.seed)
-        q = self.model.pose("dressing_home") if q0 is None else self.servo.clip_target(q0)
+        if q0 is None:
+            q = self.model.pose("dressing_home")
+            if v.arm_offsets_rad:
+                idx = self.model.arm_indices
+                if len(v.arm_offsets_rad) != len(idx):
+                    raise ValueError(f"the variation moves {len(v.arm_offsets_rad)} arm joints, the robot has {len(idx)}")
+                q[idx] += np.asarray(v.arm_offsets_rad)
+            q = self.servo.clip_target(q)
+        else:
+            q = self.servo.clip_target(q0)
         self.deflection = 0.0
         T_foot = self.foot.T_world_foot(0.0)
         thumbs = self.model.thumb_tips(q, self._data)
@@ -131,7 +147,7 @@ class DressingWorld:
         # the foot pitches about the heel under the sock's pull on it (reaction of the thumb forces)
         c = thumbs_f.mean(axis=0)
         moment_y = float(np.cross(c, -F_foot.sum(axis=0))[1])
-        target_defl = float(np.clip(moment_y / self.condition.ankle_stiffness, -MAX_ANKLE_DEFLECTION_RAD,
+        target_defl = float(np.clip(moment_y / self.ankle_stiffness, -MAX_ANKLE_DEFLECTION_RAD,
                                     MAX_ANKLE_DEFLECTION_RAD))
         self.deflection += ANKLE_LAG * (target_defl - self.deflection)
 
@@ -156,7 +172,7 @@ class DressingWorld:
 
     def frame(self) -> SceneFrame:
         s = self.last
-        return SceneFrame(s.q, self.condition, s.T_world_foot, s.thumbs, s.sock)
+        return SceneFrame(s.q, self.condition, s.T_world_foot, s.thumbs, s.sock, self.variation)
 
     def render(self, width: int, height: int | None = None) -> RenderResult:
         """The head camera's view of the current state."""
@@ -219,14 +235,15 @@ def _segment_distance(p0, p1, q0, q1) -> float:
 
 
 # ---------------------------------------------------------------------- drawing
-def sock_shapes(foot: FootModel, T_world_foot: np.ndarray, thumbs: np.ndarray, sock: SockState) -> list[Shape]:
+def sock_shapes(foot: FootModel, T_world_foot: np.ndarray, thumbs: np.ndarray, sock: SockState,
+                variation: TrialVariation = NOMINAL) -> list[Shape]:
     """The sock's free fabric: before toe contact a bag hanging from the opening (its inside shows),
     afterwards a cuff at the opening (the part on the foot is drawn by recolouring the foot)."""
-    c = thumbs.mean(axis=0)
     w = max(float(np.linalg.norm(thumbs[0] - thumbs[1])), 0.02)
-    if not sock.held:  # still hanging loosely from the hands: draw it at its rest size
-        w = min(w, foot.rest_width)
     lateral = (thumbs[0] - thumbs[1]) / w
+    c = thumbs.mean(axis=0) + lateral * variation.grip_offset_m
+    if not sock.held:  # still hanging loosely from the hands: draw it at its rest size
+        w = min(w, foot.rest_width * variation.grip_rest_width_scale)
     tangent = T_world_foot[:3, :3] @ foot.path_tangent(max(sock.progress, 0.0))
     tangent = tangent - (tangent @ lateral) * lateral
     tangent /= np.linalg.norm(tangent) + 1e-12
@@ -238,15 +255,22 @@ def sock_shapes(foot: FootModel, T_world_foot: np.ndarray, thumbs: np.ndarray, s
 
 
 def render_frame(model, frame: SceneFrame, renderer: Renderer, foot: FootModel | None = None) -> RenderResult:
-    """Ray-cast one SceneFrame with a (thread-owned) renderer."""
-    foot = foot or FootModel.of(frame.condition)
-    skin = frame.condition.skin_rgb
+    """Ray-cast one SceneFrame with a (thread-owned) renderer: the trial's foot, skin and camera pose,
+    then its exposure and sensor noise."""
+    v = frame.variation
+    foot = foot or FootModel.of(frame.condition, v)
+    skin = v.skin(frame.condition)
     shapes = foot.shapes(frame.T_world_foot, skin)
-    shapes += sock_shapes(foot, frame.T_world_foot, frame.thumbs, frame.sock)
+    shapes += sock_shapes(foot, frame.T_world_foot, frame.thumbs, frame.sock, v)
     shapes += robot_shapes(model.link_primitives(), model.link_poses(frame.q))
     K = model.camera_intrinsics(renderer.width, renderer.height)
     cover = None
     if frame.sock.contact and frame.sock.progress > 0:
         cover = FootCover(np.linalg.inv(frame.T_world_foot), foot.path, foot.s_heel, frame.sock.progress, SOCK_RGB)
-    return renderer.render(model.camera_pose(frame.q), K, shapes, frame.condition.background, skin,
-                           [footrest_shape()], cover)
+    T_cam = model.camera_pose(frame.q)
+    if v.camera_rpy_deg != NOMINAL.camera_rpy_deg:
+        T_cam = T_cam.copy()
+        T_cam[:3, :3] = T_cam[:3, :3] @ v.camera_rotation()
+    res = renderer.render(T_cam, K, shapes, frame.condition.background, skin, [footrest_shape()], cover)
+    rgb = expose(res.rgb, v, frame.sock.tick)
+    return res if rgb is res.rgb else RenderResult(rgb, res.object_ids, res.depth_m)

@@ -9,6 +9,7 @@ from console.errors import UserError
 from console.robot.state import ObjectId
 from console.sim.render import Renderer, relative_inverse_depth
 from console.sim.scene import SceneCondition
+from console.sim.variation import NOMINAL
 from console.sim.world import DressingWorld
 
 
@@ -29,7 +30,10 @@ def test_width_outside_range_is_a_user_error():
 
 @pytest.mark.parametrize("width", [64, 160, 480])
 def test_render_outputs_and_objects(robot_model, width):
-    world = DressingWorld(robot_model, SceneCondition(foot_length_cm=25.0, background="unknown_3"))
+    # the nominal trial: at dressing_home the sock is a sliver at the image's bottom edge (5 px at 64 px),
+    # which a trial's camera tilt or arm start pose can push out of view (tests/unit/test_sim_variation.py)
+    world = DressingWorld(robot_model, SceneCondition(foot_length_cm=25.0, background="unknown_3"),
+                          variation=NOMINAL)
     res = world.render(width)
     h = width * 3 // 4
     assert res.rgb.shape == (h, width, 3) and res.rgb.dtype == np.uint8
