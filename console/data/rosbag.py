@@ -51,6 +51,7 @@ IMPORTED_MODE = "IMPORTED"
 MAX_GAPS_LISTED = 50  # per stream in the metadata (the count and the longest are always there)
 NAME_SAMPLES = 20  # joint-state messages read to learn the joint names (a robot may split them)
 
+
 @dataclass(frozen=True)
 class Stream:
     """One signal of the profile: ``role`` names it in messages and in the metadata."""

@@ -205,8 +205,14 @@ def test_bad_inputs_are_one_line_exit_2_and_write_nothing(take, good_bag, tmp_pa
     text.write_text("x")
     no_joints = write_bag(tmp_path / "no_joints", take, "sqlite3", skip=(JOINTS,))
     wrong_type = write_bag(tmp_path / "wrong_type.bag", take, "ros1", types={TACTILE: "std_msgs/msg/Float32MultiArray"})
+    cut = tmp_path / "cut.bag"
+    cut.write_bytes(good_bag.read_bytes()[: good_bag.stat().st_size // 2])
+    cut_mcap = write_bag(tmp_path / "cut_mcap", take, "mcap") / "cut_mcap.mcap"
+    cut_mcap.write_bytes(cut_mcap.read_bytes()[: cut_mcap.stat().st_size // 2])
     cases = [
         ([tmp_path / "missing.bag"], "does not exist"),
+        ([cut], "is not a readable ros1 bag"),
+        ([cut_mcap.parent], "is not a readable rosbag2 bag"),
         ([text], "is not a bag"),
         ([junk], "not a readable ros1 bag"),
         ([good_bag, junk], "not a readable ros1 bag"),  # every bag is checked before the good one is written
