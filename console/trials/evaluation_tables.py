@@ -152,7 +152,11 @@ def _markdown(s: dict) -> str:
         else:
             e = c["effect"]
             out += [f"Known vs unknown backgrounds, dress successes per participant, n = {len(c['participants'])} "
-                    f"({c['nonzero_pairs']} with a nonzero difference).", "",
+                    f"({c['nonzero_pairs']} with a nonzero difference).", ""]
+            if not c["nonzero_pairs"]:
+                out.append("Every participant did equally well on both: no test or effect size is defined.")
+            else:
+                out += [
                     f"- Wilcoxon signed-rank: W = {fmt_number(c['wilcoxon_statistic'], 1)}, "
                     f"p = {fmt_number(c['wilcoxon_pvalue'], 4)} (zero_method={c['zero_method']!r}, "
                     f"method={c['method']!r}, SciPy {c['scipy_version']})",
