@@ -5,6 +5,10 @@ preset, one epoch) and exported to LeRobot; every stream checked against what wa
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import cv2
@@ -17,6 +21,7 @@ from console.cli import main
 from console.data.episodes import list_episodes, open_episode
 from console.perception.depth import relative_inverse_depth
 from console.perception.evaluation import iou
+from console.perception.imported import load_prompt_file, recording_backends, segment_episode
 from console.robot.model import CANONICAL_JOINTS
 from console.robot.state import ARM_JOINTS, ObjectId
 from tests.fixtures.bags import (
@@ -182,6 +187,55 @@ def test_an_unsegmented_import_is_refused_by_train_in_one_line(take, tmp_path, c
     err = capsys.readouterr().err.strip()
     assert rc == 2 and len(err.splitlines()) == 1 and "--depth dam" in err, err
     assert not (tmp_path / "again").exists()
+
+
+SEGMENT_UNTIL_KILLED = """
+import sys, time
+from pathlib import Path
+from console.perception.imported import load_prompt_file, recording_backends, segment_episode
+episode, prompts = Path(sys.argv[1]), load_prompt_file(sys.argv[2]).for_bag(Path(sys.argv[1]), (96, 128))
+def progress(done, total):
+    if done == 10:
+        print("SEGMENTING", flush=True)
+        time.sleep(60)
+segment_episode(episode, prompts, *recording_backends("builtin"), progress=progress)
+"""
+
+
+def test_a_segmentation_killed_midway_leaves_the_unsegmented_episode(take, profile_file, tmp_path, capsys):
+    """kill -9 while masks are written: the episode is still the intact unsegmented one; the next run
+    clears the leftover and segments it."""
+    bag = write_bag(tmp_path / "take.bag", take, "ros1")
+    demos = tmp_path / "demos"
+    assert main(["import-bag", str(bag), "--profile", str(profile_file), "--out", str(demos)]) == 0
+    episode = demos / "take.h5"
+    before = episode.read_bytes()
+    prompts = tmp_path / "p.json"
+    prompts.write_text(json.dumps(first_frame_clicks(take)))
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen([sys.executable, "-c", SEGMENT_UNTIL_KILLED, str(episode), str(prompts)], cwd=root,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(root)})
+    try:
+        line = proc.stdout.readline()
+        assert line.strip() == "SEGMENTING", f"said {line!r}; stderr: {proc.stderr.read()}"
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    assert episode.read_bytes() == before
+    assert [p.name for p in (demos / ".segmenting").iterdir()] == [".take.partial.h5"]
+    assert [p.name for p in list_episodes(demos).complete] == ["take.h5"]
+    with open_episode(episode) as ep:
+        assert not ep.meta.segmented
+
+    rc = main(["train", "--demos", str(demos), "--out", str(tmp_path / "p.pt"), "--preset", "tiny"])
+    assert rc == 2
+    seg = segment_episode(episode, load_prompt_file(prompts).for_bag(episode, (96, 128)),
+                          *recording_backends("builtin"))
+    assert seg.frames > 0 and min(seg.visible.values()) > 0.9 and not (demos / ".segmenting").exists()
+    with open_episode(episode) as ep:
+        assert ep.meta.segmented and ep.array("masks").any()
+    capsys.readouterr()
 
 
 # -- errors: one line, exit 2, nothing written -------------------------------------------------------
