@@ -177,7 +177,7 @@ def _stamp() -> dict:
     return {"secs": int(t), "nsecs": int((t % 1) * 1e9)}
 
 
-async def rosbridge_server(robot: FakeRobot, lifetime: float) -> None:
+async def rosbridge_server(robot: FakeRobot, lifetime: float, port: int = 0) -> None:
     from websockets.asyncio.server import serve
 
     p = robot.profile
@@ -222,7 +222,7 @@ async def rosbridge_server(robot: FakeRobot, lifetime: float) -> None:
             except Exception:
                 subscribers[topic].discard(ws)
 
-    async with serve(handle, "127.0.0.1", 0, max_size=None) as server:
+    async with serve(handle, "127.0.0.1", port, max_size=None) as server:
         print(f"PORT {server.sockets[0].getsockname()[1]}", flush=True)
         period, next_t, k = 1.0 / RATE_HZ, time.monotonic(), 0
         while time.monotonic() - robot.start < lifetime:
@@ -281,15 +281,17 @@ class PeerProcess:
 
 
 def start_peer(transport: str, q0: dict[str, float], folder: Path, profile: str | Path = "torobo",
-               domain: int | None = None, claim: tuple[str, ...] = (), lifetime_s: float = 300.0) -> PeerProcess:
-    """A peer child process on loopback (DDS on a random domain unless given; CYCLONEDDS_URI loopback-only)."""
+               domain: int | None = None, claim: tuple[str, ...] = (), lifetime_s: float = 300.0,
+               port: int = 0) -> PeerProcess:
+    """A peer child process on loopback (DDS on a random domain unless given; CYCLONEDDS_URI loopback-only;
+    rosbridge on ``port``, 0: a free one)."""
     folder.mkdir(parents=True, exist_ok=True)
     tag = f"{transport}-{os.getpid()}-{random.randrange(1 << 30)}"
     init, status = folder / f"peer-{tag}-q0.json", folder / f"peer-{tag}-status.json"
     init.write_text(json.dumps(q0))
     domain = random.randint(1, 200) if domain is None else domain
     cmd = [sys.executable, "-m", "benchmarks.ros_peer", transport, "--profile", str(profile), "--init", str(init),
-           "--status", str(status), "--domain", str(domain), "--lifetime", str(lifetime_s)]
+           "--status", str(status), "--domain", str(domain), "--port", str(port), "--lifetime", str(lifetime_s)]
     for c in claim:
         cmd += ["--claim-type", c]
     env = dict(os.environ) | {"CYCLONEDDS_URI": os.environ.get("CYCLONEDDS_URI", LOOPBACK_DDS)}
@@ -308,6 +310,7 @@ def main(argv: list[str] | None = None) -> int:
     a.add_argument("--init", required=True, help="JSON {joint name: angle} of the joints the robot reports")
     a.add_argument("--status", required=True)
     a.add_argument("--domain", type=int, default=0)
+    a.add_argument("--port", type=int, default=0, help="rosbridge: the port (0: any free one)")
     a.add_argument("--lifetime", type=float, default=120.0)
     a.add_argument("--claim-type", action="append", default=[], metavar="TOPIC=TYPE",
                    help="offer TOPIC with another type than the profile's")
@@ -318,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
         print("READY", flush=True)
         run_dds(robot, args.domain, args.lifetime)
     else:
-        asyncio.run(rosbridge_server(robot, args.lifetime))
+        asyncio.run(rosbridge_server(robot, args.lifetime, args.port))
     return 0
 
 

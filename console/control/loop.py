@@ -88,6 +88,7 @@ class ControlLoop:
         self.last_truth = None  # SceneTruth of the latest reading (sim), for trial outcomes
         self.marked_phase = Phase.APPROACH  # operator marks (real robot)
         self.skip_command = False
+        self._robot_fault = False  # the last reading carried a backend fault (its angles were stale)
 
     @property
     def recorder(self) -> Recorder:
@@ -153,7 +154,10 @@ class ControlLoop:
         t0 = self.timer.start_tick()
         state = self.robot.read()
         self.last_truth = state.truth
-        if state.fault is not None and self.fault is None:  # latched like any trip; re-latched while it lasts
+        if self._robot_fault and state.fault is None:  # the link is back: anchor the hold at fresh angles,
+            self.q_target = None  # never at the stale ones of the outage (the robot may have moved meanwhile)
+        self._robot_fault = state.fault is not None
+        if self._robot_fault and self.fault is None:  # latched like any trip; re-latched while it lasts
             self.trip(Trip(SafetyRule.ROBOT_LINK, state.fault))
         if self.q_target is None:
             self.q_target = state.q.copy()

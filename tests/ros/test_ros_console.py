@@ -15,6 +15,7 @@ import pytest
 from console.control import intents as I
 from console.control.outcome import SafetyRule
 from console.control.snapshot import Mode
+from console.robot.ros.profile import PROFILE_DIR
 from tests.integration.conftest import jog
 from tests.ros.conftest import wait_ticks
 
@@ -24,6 +25,15 @@ ARM = [f"left_arm/joint_{i}" for i in range(1, 8)]
 
 def _arm(q: dict) -> np.ndarray:
     return np.array([q[n] for n in ARM])
+
+
+def tolerant_profile(folder) -> str:
+    """torobo with 40 stale ticks: the tests that are not about staleness must not trip on a loaded machine."""
+    path = folder / "tolerant.toml"
+    path.write_text((PROFILE_DIR / "torobo.toml").read_text()
+                    .replace("joint_state_stale_ticks = 3", "joint_state_stale_ticks = 40")
+                    .replace("camera_stale_ticks = 20", "camera_stale_ticks = 80"))
+    return str(path)
 
 
 def _jog_for(loop, ticks: int, d=(0.0, 0.0, 0.004)) -> None:
@@ -36,7 +46,7 @@ def _jog_for(loop, ticks: int, d=(0.0, 0.0, 0.004)) -> None:
 @pytest.mark.parametrize("transport", TRANSPORTS)
 def test_jog_moves_the_robot_and_stop_holds_within_one_tick(ros_peer, ros_console, transport):
     peer = ros_peer(transport)
-    app = ros_console(peer)
+    app = ros_console(peer, robot_profile=tolerant_profile(peer.status_path.parent))
     assert app.camera_size == (192, 144), "the console's image keeps the robot camera's 4:3 aspect"
     before = _arm(peer.status()["q"])
     _jog_for(app.loop, 20)
@@ -99,7 +109,7 @@ def test_killing_the_robot_faults_and_holds_within_three_ticks(ros_peer, ros_con
 @pytest.mark.parametrize("transport", TRANSPORTS)
 def test_read_only_never_publishes(ros_peer, ros_console, transport, tmp_path):
     peer = ros_peer(transport)
-    app = ros_console(peer, read_only=True)
+    app = ros_console(peer, read_only=True, robot_profile=tolerant_profile(peer.status_path.parent))
     app.loop.post(I.StartRecording(None, I.DemoContext(operator="test"), auto_stop_ticks=0))
     _jog_for(app.loop, 15)
     app.loop.post(I.Stop(None, "test stop"))
@@ -123,3 +133,36 @@ def test_read_only_never_publishes(ros_peer, ros_console, transport, tmp_path):
         frame = ep.frame(ep.num_frames - 1)
     assert frame.rgb.shape == (144, 192, 3) and frame.rgb.any(), "the robot's camera is recorded"
     assert frame.tactile.tolist() == [1.5, 2.5]
+
+
+@pytest.mark.parametrize("transport", TRANSPORTS)
+def test_reconnection_never_resumes_motion(ros_peer, ros_console, transport, robot_model):
+    peer = ros_peer(transport)
+    app = ros_console(peer, robot_profile=tolerant_profile(peer.status_path.parent))
+    _jog_for(app.loop, 15)
+    wait_ticks(app.loop, 4)
+    moved = peer.status()["q"]
+    peer.kill()
+    deadline = time.monotonic() + 20
+    while app.loop.fault is None:
+        assert time.monotonic() < deadline, "losing the robot raised no fault"
+        time.sleep(0.01)
+    # The robot comes back elsewhere (someone moved it meanwhile): at the original dressing_home pose.
+    back = ros_peer(transport, like=peer)
+    home = back.status()["q"]
+    assert np.abs(_arm(home) - _arm(moved)).max() > 0.01
+    deadline = time.monotonic() + 30
+    while app.robot.fault is not None:  # data flows again (rosbridge: roslibpy reconnects by itself)
+        assert time.monotonic() < deadline, f"the console never saw the robot again: {app.robot.fault}"
+        time.sleep(0.02)
+    wait_ticks(app.loop, 6)
+    assert app.loop.fault is not None and app.loop.fault.rule == SafetyRule.ROBOT_LINK, "the fault stays latched"
+    assert app.loop.bus.latest().mode == Mode.HOLD
+    status = back.status()
+    if sum(status["commands"].values()):  # it holds the new robot where it is, never where the old one was
+        assert np.abs(_arm(status["target"]) - _arm(home)).max() < 1e-6
+    assert np.abs(_arm(status["q"]) - _arm(home)).max() < 1e-6, "the robot did not move"
+    app.loop.post(I.ClearFault(None))
+    wait_ticks(app.loop, 4)
+    assert app.loop.bus.latest().mode == Mode.HOLD and app.loop.fault is None
+    assert np.abs(_arm(back.status()["q"]) - _arm(home)).max() < 1e-6, "acknowledging does not move it either"

@@ -11,10 +11,12 @@ Faults are counted in ticks (one ``read`` per tick): no new joint state for
 ``RobotState.fault``, and the loop latches it as a trip and holds. While the fault lasts nothing is
 published: the measured angles are stale, so "hold here" could mean "go back there"; the robot's
 trajectory controllers hold the last point they were sent (ros_control's joint trajectory controller
-keeps the final setpoint once a trajectory ends, one tick after our stream stops). When data flows
-again the fault clears here but stays latched in the loop until the operator acknowledges it, and
-the loop re-anchors its target to the measured angles: reconnecting never resumes motion by itself.
+keeps the final setpoint once a trajectory ends, one tick after our stream stops). The fault clears
+here only with a joint state that arrived after it began; it stays latched in the loop until the
+operator acknowledges it, and the loop anchors its hold at those fresh angles, never at the stale ones:
+reconnecting never resumes motion by itself, nor sends the robot back to where it was.
 
+The profile's aligned depth is for bag import; live, depth comes from ``--depth dam``.
 ``read_only``: subscribe and show everything, never advertise or publish (bring-up, shadowing a lab's
 own teleop); ``command`` then reports the measured angles as what was sent.
 """
@@ -71,7 +73,6 @@ class RosRobot(Robot):
         self._image_error: str | None = None
         self._rgb: np.ndarray | None = None
         self._rgb_count = -1
-        self._depth_msg: Image | None = None
         self.info: CameraInfo | None = None
         self.camera_size: tuple[int, int] = (camera_width, camera_width * 3 // 4)
         self._camera_active = True
@@ -84,6 +85,7 @@ class RosRobot(Robot):
         self.faults: list[tuple[int, int, str]] = []  # (tick, ticks since the last joint state, why) as each began
         self.published = 0  # commands sent (messages), for diagnostics and tests
         self._tick = 0
+        self._js_at_fault = -1  # joint states received when the current fault began
 
     # ---- connecting ------------------------------------------------------------------------------
 
@@ -103,8 +105,6 @@ class RosRobot(Robot):
                 self.transport.subscribe(p.camera.image, self._on_image, sensor=True)
                 if p.camera.info is not None:
                     self.transport.subscribe(p.camera.info, self._on_info)
-                if p.camera.depth is not None:
-                    self.transport.subscribe(p.camera.depth, self._on_depth, sensor=True)
             try:
                 self._wait(deadline, lambda: self._js_count > 0, f"no joint state on {p.joint_states.name} within "
                            f"{timeout:g} s (is the robot's driver running?)")
@@ -178,10 +178,6 @@ class RosRobot(Robot):
         with self._lock:
             self.info = msg
 
-    def _on_depth(self, msg: Image) -> None:
-        with self._lock:
-            self._depth_msg = msg
-
     # ---- the control thread ----------------------------------------------------------------------
 
     def _decode_latest(self) -> None:
@@ -215,8 +211,11 @@ class RosRobot(Robot):
         if self._camera_active:
             self._decode_latest()
         fault = self._fault()
+        if fault is None and self.fault is not None and js == self._js_at_fault:
+            fault = self.fault  # cleared only by a joint state that arrived after the fault began
         if fault is not None and self.fault is None:
             self.faults.append((self._tick, self._ticks_js, fault))
+            self._js_at_fault = js
         self.fault = fault
         self._tick += 1
         return RobotState(self.clock(), q, dq, tau, tactile, self._rgb, fault=self.fault)
@@ -252,17 +251,6 @@ class RosRobot(Robot):
 
     def set_camera_active(self, active: bool) -> None:
         self._camera_active = active  # frames still arrive and count; only decoding stops
-
-    def depth_m(self) -> np.ndarray | None:
-        """The latest aligned depth at the camera size (m), when the profile has a depth topic."""
-        import cv2
-
-        with self._lock:
-            msg = self._depth_msg
-        if msg is None or self.profile.camera is None:
-            return None
-        depth = images.depth_from_image(msg, self.profile.camera.depth_m_per_unit)
-        return cv2.resize(depth, self.camera_size, interpolation=cv2.INTER_NEAREST)
 
     def camera_intrinsics(self, width: int, height: int) -> np.ndarray | None:
         """K from the robot's CameraInfo at an image size, None until one arrived."""
