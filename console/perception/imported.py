@@ -60,7 +60,8 @@ def segment_episode(path: Path, prompts: PromptSet, segmenter: Segmenter, depth:
                     progress: Callable[[int, int], None] | None = None) -> SegmentedEpisode:
     """Masks (and depth) for every frame of the episode at ``path`` from ``prompts`` on its first frame.
 
-    ``depth`` None keeps the camera depth stored at import (an error when the bag had none). An
+    ``depth`` None keeps the depth the file has (the camera depth stored at import, or the depth of an
+    earlier segmentation; an error when the bag had none and nothing computed it since). An
     imported episode may be segmented again with other clicks; a live recording (masks made by the
     console) is refused. ``progress(done, total)`` is called every frame."""
     path = Path(path)
@@ -69,7 +70,7 @@ def segment_episode(path: Path, prompts: PromptSet, segmenter: Segmenter, depth:
         if meta.segmented and not meta.imported:
             raise UserError(f"episode {path.name} was recorded with masks by the console; only imported "
                             f"episodes are segmented afterwards")
-        if depth is None and not meta.imported.get("camera_depth", False):
+        if depth is None and not (meta.imported.get("camera_depth") or meta.imported.get("segmentation")):
             raise UserError(f"episode {path.name} has no camera depth (its bag had no depth topic): "
                             f"choose a depth backend (--depth dam)")
         size = ep.summary().image_shape
@@ -96,7 +97,8 @@ def segment_episode(path: Path, prompts: PromptSet, segmenter: Segmenter, depth:
                     progress(i + 1, ep.num_frames)
             n = ep.num_frames
             fractions = {obj: round(float(v) / n, 4) for obj, v in zip(OBJECTS, visible, strict=True)}
-            depth_name = CAMERA_DEPTH if depth is None else depth.name
+            kept = meta.imported.get("segmentation", {}).get("depth", CAMERA_DEPTH)  # an earlier run's dam depth
+            depth_name = kept if depth is None else depth.name
             new_meta.imported = {**meta.imported, "segmentation": {
                 "segmenter": segmenter.name, "depth": depth_name, "visible_fraction": fractions,
                 "segmented_unix": time.time()}}
