@@ -59,6 +59,7 @@ class FakeRobot:
         self.steps = 0
         self.types = {topic.name: topic.type for _, topic in profile.topics()} | claimed_types
         self.start = time.monotonic()
+        self.camera_steps: int | None = None  # the camera stops after this many steps (None: never)
         self.latencies_ms: list[float] = []  # commands echoing a joint state's stamp: now - stamp
 
     def on_echo(self, stamp: float) -> None:
@@ -90,10 +91,13 @@ class FakeRobot:
         tmp.write_text(json.dumps(status))
         os.replace(tmp, self.status_path)
 
+    def camera_on(self, k: int) -> bool:
+        return self.camera_steps is None or k < self.camera_steps
+
     def camera_jpeg(self, k: int) -> bytes:
         w, h = CAMERA_SIZE
         img = np.full((h, w, 3), (40, 90, 40), np.uint8)
-        cv2.circle(img, (60 + k % 200, 120), 30, (40, 40, 220), -1)  # BGR: a red sock
+        cv2.circle(img, (60 + (k // 10) % 100, 120), 30, (40, 40, 220), -1)  # BGR: a red sock, 10 px/s
         cv2.rectangle(img, (200, 60), (280, 200), (120, 180, 230), -1)
         return cv2.imencode(".jpg", img)[1].tobytes()
 
@@ -157,7 +161,7 @@ def run_dds(robot: FakeRobot, domain: int, lifetime: float) -> None:
             js.write(D.JointState(header, robot.names, q.tolist(), [0.0] * len(q), [0.1] * len(q)))
         else:  # offering another type on the joint state topic: something of that type
             js.write(D.Image(header, 1, 1, "rgb8", 0, 3, [0, 0, 0]))
-        if k % 5 == 0:
+        if k % 5 == 0 and robot.camera_on(k):
             cam.write(D.CompressedImage(header, "jpeg", robot.camera_jpeg(k)))
         if k % 20 == 0:
             info.write(D.CameraInfo(header, CAMERA_SIZE[1], CAMERA_SIZE[0], "plumb_bob", [0.0] * 5, list(CAMERA_K),
@@ -230,7 +234,7 @@ async def rosbridge_server(robot: FakeRobot, lifetime: float, port: int = 0) -> 
             header = {"seq": k, "stamp": _stamp(), "frame_id": ""}
             await send(p.joint_states.name, {"header": header, "name": robot.names, "position": q.tolist(),
                                              "velocity": [0.0] * len(q), "effort": [0.1] * len(q)})
-            if k % 5 == 0:
+            if k % 5 == 0 and robot.camera_on(k):
                 await send(p.camera.image.name, {"header": header, "format": "jpeg",
                                                  "data": base64.b64encode(robot.camera_jpeg(k)).decode()})
             if k % 20 == 0:
@@ -282,7 +286,7 @@ class PeerProcess:
 
 def start_peer(transport: str, q0: dict[str, float], folder: Path, profile: str | Path = "torobo",
                domain: int | None = None, claim: tuple[str, ...] = (), lifetime_s: float = 300.0,
-               port: int = 0) -> PeerProcess:
+               port: int = 0, camera_steps: int | None = None) -> PeerProcess:
     """A peer child process on loopback (DDS on a random domain unless given; CYCLONEDDS_URI loopback-only;
     rosbridge on ``port``, 0: a free one)."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -294,6 +298,8 @@ def start_peer(transport: str, q0: dict[str, float], folder: Path, profile: str 
            "--status", str(status), "--domain", str(domain), "--port", str(port), "--lifetime", str(lifetime_s)]
     for c in claim:
         cmd += ["--claim-type", c]
+    if camera_steps is not None:
+        cmd += ["--camera-steps", str(camera_steps)]
     env = dict(os.environ) | {"CYCLONEDDS_URI": os.environ.get("CYCLONEDDS_URI", LOOPBACK_DDS)}
     proc = subprocess.Popen(cmd, cwd=Path(__file__).resolve().parents[1], stdout=subprocess.PIPE, text=True, env=env)
     line = proc.stdout.readline().strip()  # the peer prints first thing, or dies (EOF): bounded
@@ -311,12 +317,14 @@ def main(argv: list[str] | None = None) -> int:
     a.add_argument("--status", required=True)
     a.add_argument("--domain", type=int, default=0)
     a.add_argument("--port", type=int, default=0, help="rosbridge: the port (0: any free one)")
+    a.add_argument("--camera-steps", type=int, default=None, help="stop the camera after this many 100 Hz steps")
     a.add_argument("--lifetime", type=float, default=120.0)
     a.add_argument("--claim-type", action="append", default=[], metavar="TOPIC=TYPE",
                    help="offer TOPIC with another type than the profile's")
     args = a.parse_args(argv)
     claimed = dict(c.split("=", 1) for c in args.claim_type)
     robot = FakeRobot(load_profile(args.profile), json.loads(Path(args.init).read_text()), Path(args.status), claimed)
+    robot.camera_steps = args.camera_steps
     if args.transport == "dds":
         print("READY", flush=True)
         run_dds(robot, args.domain, args.lifetime)

@@ -27,13 +27,14 @@ def ros_peer(robot_model, tmp_path, dds_env):
     q0 = dict(zip(robot_model.joint_names, robot_model.pose("dressing_home").tolist(), strict=True))
 
     def start(transport: str, profile="torobo", claim: tuple[str, ...] = (), like: PeerProcess | None = None,
-              q: dict | None = None) -> PeerProcess:
+              q: dict | None = None, camera_steps: int | None = None) -> PeerProcess:
         """``like``: where a killed peer was (its domain or port), so the console reaches the new one there."""
         where = {}
         if like is not None:
             number = int(like.url.rsplit(":" if transport == "rosbridge" else "/", 1)[1])
             where = {"port": number} if transport == "rosbridge" else {"domain": number}
-        peers.append(start_peer(transport, q or q0, tmp_path / "peers", profile=profile, claim=claim, **where))
+        peers.append(start_peer(transport, q or q0, tmp_path / "peers", profile=profile, claim=claim,
+                                camera_steps=camera_steps, **where))
         return peers[-1]
 
     yield start

@@ -76,12 +76,24 @@ def test_jog_moves_the_robot_and_stop_holds_within_one_tick(ros_peer, ros_consol
     assert np.array_equal(_arm(peer.status()["target"]), held), "after the STOP the target never changes"
 
 
+def _teleoperating(app) -> None:
+    """Jog until the robot is teleoperated with no fault latched (a loaded machine may starve the peer
+    for 3 ticks before the test's own fault: acknowledge such a trip and jog again)."""
+    for _ in range(5):
+        _jog_for(app.loop, 5)
+        if app.loop.fault is None and app.loop.bus.latest().mode == Mode.TELEOP:
+            return
+        app.loop.post(I.ClearFault(None))
+        wait_ticks(app.loop, 1)
+    pytest.fail(f"never teleoperating: {app.loop.fault}")
+
+
 @pytest.mark.parametrize("transport", TRANSPORTS)
 def test_killing_the_robot_faults_and_holds_within_three_ticks(ros_peer, ros_console, transport):
     peer = ros_peer(transport)
     app = ros_console(peer)
-    _jog_for(app.loop, 5)
-    assert app.loop.bus.latest().mode == Mode.TELEOP
+    _teleoperating(app)
+    before = len(app.robot.faults)
     peer.kill()
     deadline = time.monotonic() + 20
     while (fault := app.loop.fault) is None:
@@ -89,7 +101,7 @@ def test_killing_the_robot_faults_and_holds_within_three_ticks(ros_peer, ros_con
         assert time.monotonic() < deadline, "killing the robot raised no fault"
         time.sleep(0.01)
     assert fault.rule == SafetyRule.ROBOT_LINK
-    tick, stale_ticks, why = app.robot.faults[0]
+    tick, stale_ticks, why = app.robot.faults[before]
     assert stale_ticks <= 3, f"faulted {stale_ticks} ticks after the last joint state ({why})"
     if transport == "dds":  # no connection to lose: staleness itself, counted in ticks
         assert re.search(r"no joint state on /torobo/joint_states for 3 ticks", str(fault)), fault
@@ -166,3 +178,52 @@ def test_reconnection_never_resumes_motion(ros_peer, ros_console, transport, rob
     wait_ticks(app.loop, 4)
     assert app.loop.bus.latest().mode == Mode.HOLD and app.loop.fault is None
     assert np.abs(_arm(back.status()["q"]) - _arm(home)).max() < 1e-6, "acknowledging does not move it either"
+
+
+def test_a_camera_that_stops_faults_and_holds(ros_peer, ros_console):
+    peer = ros_peer("dds", camera_steps=1000)  # 10 s of images, then none while joint states go on
+    profile = peer.status_path.parent / "camera.toml"  # joint-state staleness out of the way, the camera's at 20
+    profile.write_text((PROFILE_DIR / "torobo.toml").read_text()
+                       .replace("joint_state_stale_ticks = 3", "joint_state_stale_ticks = 40"))
+    app = ros_console(peer, robot_profile=str(profile))
+    _teleoperating(app)
+    before = len(app.robot.faults)
+    deadline = time.monotonic() + 30
+    while app.loop.fault is None or app.loop.fault.rule != SafetyRule.ROBOT_LINK:
+        jog(app.loop, (0.0, 0.0, 0.002))
+        if app.loop.fault is not None and app.loop.fault.rule != SafetyRule.ROBOT_LINK:
+            app.loop.post(I.ClearFault(None))  # e.g. the arm reached a limit while jogging
+        assert time.monotonic() < deadline, "a camera that stopped raised no fault"
+        time.sleep(0.02)
+    assert any("no image on /torobo/head/see3cam_right/camera/color/image_raw/compressed for 20 ticks" in why
+               for _, _, why in app.robot.faults[before:]), app.robot.faults
+    wait_ticks(app.loop, 1)
+    assert app.loop.bus.latest().mode == Mode.HOLD
+
+
+def test_perception_runs_on_the_robot_camera(ros_peer, ros_console, request):
+    from benchmarks.stream import ViewerClient
+    from console.perception.prompts import PromptSet
+
+    peer = ros_peer("rosbridge")
+    app = ros_console(peer, robot_profile=tolerant_profile(peer.status_path.parent))
+    viewer = ViewerClient(app.port)  # the console perceives only while someone looks
+    request.addfinalizer(viewer.close)
+    deadline = time.monotonic() + 30
+    while (snap := app.loop.bus.latest()) is None or snap.perception.rgb is None:
+        assert time.monotonic() < deadline, "no camera frame reached perception"
+        time.sleep(0.05)
+    assert snap.perception.rgb.shape == (144, 192, 3)
+    x = (60 + (peer.status()["steps"] // 10) % 100) * 0.6  # the peer's red disc, in the console's pixels
+    prompts = PromptSet((144, 192)).add("sock", int(x), 72).add("foot", 144, 78)
+    assert app.set_prompts(None, None, prompts)
+    deadline = time.monotonic() + 30
+    while True:
+        p = app.loop.bus.latest().perception
+        if p.masks is not None and p.masks[0].any() and p.masks[1].any():
+            break
+        assert time.monotonic() < deadline, p.error
+        time.sleep(0.05)
+    assert p.depth.shape == (144, 192) and p.error is None
+    K = app.camera_intrinsics(192, 144)  # the robot's CameraInfo (fx 250 at 320 px), not the model's pinhole
+    assert np.allclose(K, [[150.0, 0, 96.0], [0, 150.0, 72.0], [0, 0, 1]])
