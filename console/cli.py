@@ -128,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
     ib.add_argument("--depth", default=None, choices=["camera", "dam"],
                     help="with --prompts: the bag's aligned depth (default when it has one) or Depth Anything")
     ib.add_argument("--dam-model", default=None, help="with --depth dam: model id or local folder")
+    ib.add_argument("--marker", default=None, metavar="TOPIC", help="one episode per take marked on this topic "
+                    "(std_msgs/Bool true while a take runs, or std_msgs/String start/stop)")
 
     # --- baselines --------------------------------------------------------------------------
     bl = sub.add_parser("baselines", help="ACT and Diffusion Policy through LeRobot, in its own environment")

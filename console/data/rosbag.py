@@ -76,6 +76,7 @@ class BagPlan:
     messages: dict[str, int]  # role -> messages in the bag
     gaps: dict[str, dict]  # role -> {"count", "longest_s", "gaps": [{"from_s", "to_s", "s"}, ...]}
     efforts: bool  # the joint states carry efforts
+    take: dict | None = None  # a marked take of the bag: {"marker", "index", "from_s", "to_s"} (s from the bag start)
 
 
 @dataclass(frozen=True)
@@ -178,19 +179,20 @@ def decode_depth_m(msg, m_per_unit: float) -> np.ndarray:
 
 
 # -- checking a bag (pass 1) ----------------------------------------------------------------------
-def episode_path_for(bag: Path, out_dir: Path) -> Path:
-    """``<out>/<bag name>.h5``: the folder's name for a rosbag2 folder, the file's stem otherwise."""
+def episode_path_for(bag: Path, out_dir: Path, take: int | None = None) -> Path:
+    """``<out>/<bag name>.h5`` (``<bag name>_<take:02d>.h5`` for a marked take): the folder's name for a
+    rosbag2 folder, the file's stem otherwise."""
     bag = Path(bag)
     stem = bag.parent.name if bag.suffix == ".db3" else bag.name if bag.is_dir() else bag.stem
-    return Path(out_dir) / f"{stem}{SUFFIX}"
+    return Path(out_dir) / f"{stem}{'' if take is None else f'_{take:02d}'}{SUFFIX}"
 
 
-def plan_import(bag: Path, profile: RobotProfile, out_dir: Path) -> BagPlan:
-    """Open ``bag``, check it against ``profile`` and time its ticks; writes nothing."""
+def plan_import(bag: Path, profile: RobotProfile, out_dir: Path, marker: str | None = None) -> list[BagPlan]:
+    """Open ``bag``, check it against ``profile`` and time its ticks; writes nothing.
+
+    One plan per bag, or with ``marker`` (a topic of std_msgs/Bool, true while a take runs, or
+    std_msgs/String "start"/"stop") one per marked take, named ``<bag>_01``, ``<bag>_02``, ..."""
     bag = Path(bag)
-    episode = episode_path_for(bag, out_dir)
-    if episode.exists():
-        raise UserError(f"episode {episode} already exists; import into another --out or move it away")
     streams = profile_streams(profile)
     with open_bag(bag) as reader:
         fmt = "ros1" if not reader.is2 else "rosbag2"
@@ -212,14 +214,21 @@ def plan_import(bag: Path, profile: RobotProfile, out_dir: Path) -> BagPlan:
                 missing.append(s.role)
             else:
                 present.append(s)
+        marker_conns = _marker_connections(bag, by_topic, marker)
         role_of = {c.id: s.role for s in present for c in by_topic[s.topic.name]}
+        role_of.update({c.id: "marker" for c in marker_conns})
+        marks: list[tuple[int, bool]] = []
         times: dict[str, list[int]] = {s.role: [] for s in present}
         names: list[str] = []
         named_at = None  # record time when every arm joint has had a position (a robot may split them)
         efforts = True
         image_size = depth_size = None
-        for conn, t, raw in reader.messages(connections=[c for s in present for c in by_topic[s.topic.name]]):
+        conns = [c for s in present for c in by_topic[s.topic.name]] + marker_conns
+        for conn, t, raw in reader.messages(connections=conns):
             role = role_of[conn.id]
+            if role == "marker":
+                marks.append((t, _marker_on(reader.deserialize(raw, conn.msgtype), bag, marker)))
+                continue
             times[role].append(t)
             if role == "joint_states" and len(times[role]) <= NAME_SAMPLES:
                 msg = reader.deserialize(raw, conn.msgtype)
@@ -247,11 +256,58 @@ def plan_import(bag: Path, profile: RobotProfile, out_dir: Path) -> BagPlan:
     end = min(t["joint_states"][-1], t["camera"][-1])
     if end < start:
         raise UserError(f"bag {bag}: the joint states and the camera never overlap in time")
-    ticks = start + np.arange((end - start) // TICK_NS + 1, dtype=np.int64) * TICK_NS
-    return BagPlan(bag, episode, fmt, tuple(present), tuple(missing), ticks,
-                   tuple(j for j in CANONICAL_JOINTS if j in names), tuple(image_size),
-                   {role: len(v) for role, v in t.items()}, {role: stream_gaps(v, start, end) for role, v in t.items()},
-                   efforts)
+    spans = [(start, end, None)] if marker is None else _takes(marks, start, end, bag, marker)
+    plans = []
+    for a, b, take in spans:
+        episode = episode_path_for(bag, out_dir, None if take is None else take["index"])
+        if episode.exists():
+            raise UserError(f"episode {episode} already exists; import into another --out or move it away")
+        ticks = a + np.arange((b - a) // TICK_NS + 1, dtype=np.int64) * TICK_NS
+        plans.append(BagPlan(bag, episode, fmt, tuple(present), tuple(missing), ticks,
+                             tuple(j for j in CANONICAL_JOINTS if j in names), tuple(image_size),
+                             {role: len(v) for role, v in t.items()},
+                             {role: stream_gaps(v, a, int(ticks[-1])) for role, v in t.items()}, efforts, take))
+    return plans
+
+
+def _marker_connections(bag: Path, by_topic: dict, marker: str | None) -> list:
+    if marker is None:
+        return []
+    conns = by_topic.get(marker, [])
+    if not conns:
+        raise UserError(f"bag {bag} has no marker topic {marker}")
+    for conn in conns:
+        if conn.msgtype not in ("std_msgs/msg/Bool", "std_msgs/msg/String"):
+            raise UserError(f"bag {bag}: marker topic {marker} has type {conn.msgtype.replace('/msg/', '/')}; "
+                            f"expected std_msgs/Bool (true while a take runs) or std_msgs/String (start, stop)")
+    return conns
+
+
+def _marker_on(msg, bag: Path, marker: str) -> bool:
+    """A marker message: does a take run from here on?"""
+    if isinstance(msg.data, bool):
+        return msg.data
+    word = msg.data.strip().lower()
+    if word not in ("start", "stop"):
+        raise UserError(f"bag {bag}: marker {marker} says {msg.data!r}; expected start or stop")
+    return word == "start"
+
+
+def _takes(marks: list[tuple[int, bool]], start: int, end: int, bag: Path, marker: str) -> list:
+    """(first tick, last time, take info) of every marked take inside [start, end], at least one tick long."""
+    spans, opened = [], None
+    for t, on in [*marks, (end, False)]:
+        if on and opened is None:
+            opened = t
+        elif not on and opened is not None:
+            a, b = max(opened, start), min(t, end)
+            if b >= a:
+                spans.append((a, b))
+            opened = None
+    if not spans:
+        raise UserError(f"bag {bag}: the marker {marker} marks no take while the joint states and the camera run")
+    return [(a, b, {"marker": marker, "index": k + 1, "from_s": round((a - start) / 1e9, 3),
+                    "to_s": round((b - start) / 1e9, 3)}) for k, (a, b) in enumerate(spans)]
 
 
 def stream_gaps(times_ns: np.ndarray, start_ns: int, end_ns: int) -> dict:
@@ -378,21 +434,23 @@ def _provenance(plan: BagPlan, profile: RobotProfile) -> dict:
         "start_record_time_s": int(plan.ticks_ns[0]) / 1e9, "tick_hz": TICK_HZ,
         "resampling": "latest sample at or before each tick, by bag record time",
         "camera_depth": any(s.role == "depth" for s in plan.streams), "efforts": plan.efforts,
+        **({"take": plan.take} if plan.take else {}),
     }
 
 
-def plan_imports(bags: Sequence[Path], profile: RobotProfile, out_dir: Path) -> list[BagPlan]:
+def plan_imports(bags: Sequence[Path], profile: RobotProfile, out_dir: Path,
+                 marker: str | None = None) -> list[BagPlan]:
     """Check every bag before any is imported (a bad one among several writes nothing)."""
     if not bags:
         raise UserError("no bags given")
     plans, seen = [], {}
     for bag in bags:
-        plan = plan_import(Path(bag), profile, out_dir)
-        if plan.episode in seen:
-            raise UserError(f"bags {seen[plan.episode]} and {bag} would both become {plan.episode.name}; "
-                            f"rename one or import them into different folders")
-        seen[plan.episode] = bag
-        plans.append(plan)
+        for plan in plan_import(Path(bag), profile, out_dir, marker):
+            if plan.episode in seen:
+                raise UserError(f"bags {seen[plan.episode]} and {bag} would both become {plan.episode.name}; "
+                                f"rename one or import them into different folders")
+            seen[plan.episode] = bag
+            plans.append(plan)
     return plans
 
 

@@ -12,7 +12,8 @@ Prompts file (``import-bag --prompts FILE``), JSON or TOML, clicks in pixels of 
 
     {"sock": [[52, 40, 1]], "foot": [[90, 55, 1], [70, 20, 0]]}
 
-or one set per bag, keyed by the bag's file name or stem (a rosbag2 folder's name)::
+or one set per bag, keyed by the bag's file name or stem (a rosbag2 folder's name), or per marked take
+by its episode's name (``take_01_02``)::
 
     [take_01]
     sock = [[52, 40, 1]]
@@ -155,13 +156,15 @@ class PromptFile:
     shared: dict | None
     per_bag: dict[str, dict]
 
-    def for_bag(self, bag: Path, size: tuple[int, int]) -> PromptSet:
-        """The prompts for ``bag``'s first frame of ``size`` (H, W); UserError when the file has none."""
+    def for_bag(self, bag: Path, size: tuple[int, int], episode: Path | None = None) -> PromptSet:
+        """The prompts for the first frame, of ``size`` (H, W), of ``bag`` (or of its marked take
+        ``episode``, keyed by the episode's name); UserError when the file has none."""
+        bag = Path(bag)
         if self.shared is not None:
             clicks = self.shared
         else:
-            bag = Path(bag)
-            keys = (bag.name, bag.stem, bag.parent.name if bag.suffix == ".db3" else bag.name)
+            keys = (*((episode.stem, episode.name) if episode is not None else ()), bag.name, bag.stem,
+                    bag.parent.name if bag.suffix == ".db3" else bag.name)
             clicks = next((self.per_bag[k] for k in keys if k in self.per_bag), None)
             if clicks is None:
                 raise UserError(f"prompts file {self.path} has no clicks for {bag.name} (keys: "
@@ -169,7 +172,7 @@ class PromptFile:
         try:
             prompts = PromptSet.from_json(clicks, size)
         except UserError as err:
-            raise UserError(f"prompts file {self.path}, {bag.name if self.shared is None else 'clicks'}: {err}") from None
+            raise UserError(f"prompts file {self.path}, {'clicks' if self.shared is not None else bag.name}: {err}") from None
         prompts.require_complete()
         return prompts
 
@@ -215,17 +218,17 @@ def recording_backends(segmenter: str = "builtin", depth: str | None = None, *, 
 
 # -- import-bag -------------------------------------------------------------------------------------
 def run_cli(args) -> int:
-    """``dressing-console import-bag BAG... --profile torobo|FILE --out DIR [--prompts FILE]``."""
+    """``dressing-console import-bag BAG... --profile torobo|FILE --out DIR [--prompts FILE] [--marker TOPIC]``."""
     from console.data.rosbag import describe, import_bag, plan_imports
     from console.robot.ros.profile import load_profile
 
     profile = load_profile(args.profile)
     out = Path(args.out)
-    plans = plan_imports([Path(b) for b in args.bags], profile, out)
+    plans = plan_imports([Path(b) for b in args.bags], profile, out, marker=args.marker)
     prompts = None
     if args.prompts:
         file = load_prompt_file(args.prompts)
-        prompts = [file.for_bag(p.bag, p.image_size) for p in plans]  # every bag's clicks checked first
+        prompts = [file.for_bag(p.bag, p.image_size, p.episode) for p in plans]  # every bag's clicks checked first
         needs_depth = [p.bag.name for p in plans if not any(s.role == "depth" for s in p.streams)]
         if needs_depth and args.depth in (None, CAMERA_DEPTH):
             raise UserError(f"{needs_depth[0]} has no camera depth topic: segment with --depth dam")

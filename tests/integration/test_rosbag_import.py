@@ -28,6 +28,7 @@ from tests.fixtures.bags import (
     COMMAND_START_S,
     DEPTH,
     JOINTS,
+    MARKER,
     MS,
     T0,
     TACTILE,
@@ -187,6 +188,46 @@ def test_an_unsegmented_import_is_refused_by_train_in_one_line(take, tmp_path, c
     err = capsys.readouterr().err.strip()
     assert rc == 2 and len(err.splitlines()) == 1 and "--depth dam" in err, err
     assert not (tmp_path / "again").exists()
+
+
+@pytest.mark.parametrize("kind,marks", [
+    ("ros1", ((0.5, "start"), (1.3, "stop"), (1.8, "start"), (2.6, "stop"))),
+    ("mcap", ((0.0, False), (0.5, True), (0.9, True), (1.3, False), (1.8, True))),  # the last take runs to the end
+])
+def test_marked_takes_become_one_episode_each(take, profile_file, tmp_path, capsys, kind, marks):
+    bag = write_bag(tmp_path / ("session.bag" if kind == "ros1" else "session"), take, kind, marks=marks)
+    demos = tmp_path / "demos"
+    assert main(["import-bag", str(bag), "--profile", str(profile_file), "--out", str(demos),
+                 "--marker", MARKER]) == 0
+    assert capsys.readouterr().out.count("import-bag ") == 2
+    end = min(take.js_t[-1], take.cam_t[-1])
+    spans = [(T0 + int(0.5e9), T0 + int(1.3e9)), (T0 + int(1.8e9), T0 + int(2.6e9) if kind == "ros1" else end)]
+    arm = [CANONICAL_JOINTS.index(j) for j in ARM_JOINTS]
+    for k, (a, b) in enumerate(spans, 1):
+        with open_episode(demos / f"session_{k:02d}.h5") as ep:
+            ticks = a + np.arange((b - a) // (50 * MS) + 1) * 50 * MS
+            assert ep.num_frames == len(ticks)
+            np.testing.assert_allclose(ep.array("t"), ticks / 1e9, rtol=0, atol=1e-6)
+            at = (take.js_t[latest(take.js_t, ticks)] - T0) / 1e9
+            np.testing.assert_allclose(ep.array("q"), np.stack([joint_value(j, at) for j in arm], 1), atol=1e-6)
+            np.testing.assert_array_equal(ep.array("rgb")[0], cv2.imdecode(
+                jpeg(take.rgb[latest(take.cam_t, ticks[:1])[0]]), cv2.IMREAD_COLOR)[..., ::-1])
+            info = ep.meta.imported["take"]
+            assert info["index"] == k and info["marker"] == MARKER and not ep.meta.segmented
+    assert sorted(p.name for p in demos.iterdir()) == ["session_01.h5", "session_02.h5"]
+
+
+def test_a_bad_marker_topic(take, good_bag, tmp_path, capsys):
+    rc, err, files = run_import(tmp_path, capsys, [good_bag], extra=["--marker", MARKER])
+    assert rc == 2 and f"has no marker topic {MARKER}" in err and files == []
+    bag = write_bag(tmp_path / "odd.bag", take, "ros1", marks=((0.5, "go"),))
+    rc, err, files = run_import(tmp_path, capsys, [bag], extra=["--marker", MARKER])
+    assert rc == 2 and len(err.splitlines()) == 1 and "says 'go'; expected start or stop" in err and files == []
+    bag = write_bag(tmp_path / "late.bag", take, "ros1", marks=((5.0, "start"),))
+    rc, err, files = run_import(tmp_path, capsys, [bag], extra=["--marker", MARKER])
+    assert rc == 2 and "marks no take" in err and files == []
+    rc, err, files = run_import(tmp_path, capsys, [good_bag], extra=["--marker", JOINTS])
+    assert rc == 2 and "expected std_msgs/Bool" in err and files == []
 
 
 SEGMENT_UNTIL_KILLED = """
