@@ -98,9 +98,13 @@ class SegmentRecording:
             return None
         try:
             with open_episode(path) as ep:
-                rgb = ep.frame(0).rgb
+                rgb, has_depth = ep.frame(0).rgb, bool(ep.meta.imported.get("camera_depth"))
         except UserError as err:
             self.ctx.notify(self.client, "Cannot open", str(err), "red")
+            return None
+        if not has_depth and self.ctx.services.facts().get("depth") != "dam":
+            self.ctx.notify(self.client, "Needs Depth Anything", f"{path.name}'s bag had no depth camera: serve "
+                            f"with --depth dam to segment it, or import it with --prompts and --depth dam", "red")
             return None
         with self._lock:
             self.draft = _Draft(path, rgb, PromptSet(rgb.shape[:2]))
