@@ -40,8 +40,6 @@ class SafetyRule(str, Enum):
     """The episode being written failed (disk full) while the robot was moving."""
     ROBOT_LINK = "robot_link"
     """A real robot's joint states or camera went stale, or its connection was lost (``RobotState.fault``)."""
-    ROBOT_LINK = "robot_link"
-    """A real robot's joint states or camera went stale, or its connection was lost (``RobotState.fault``)."""
 
     @property
     def is_force(self) -> bool:
