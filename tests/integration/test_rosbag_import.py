@@ -19,8 +19,9 @@ import torch
 
 from console.cli import main
 from console.data.episodes import list_episodes, open_episode
+from console.perception.builtin import BuiltinSegmenter
 from console.perception.depth import relative_inverse_depth
-from console.perception.evaluation import iou
+from console.perception.evaluation import auto_prompt, iou
 from console.perception.imported import load_prompt_file, recording_backends, segment_episode
 from console.robot.model import CANONICAL_JOINTS
 from console.robot.state import ARM_JOINTS, ObjectId
@@ -228,6 +229,31 @@ def test_a_bad_marker_topic(take, good_bag, tmp_path, capsys):
     assert rc == 2 and "marks no take" in err and files == []
     rc, err, files = run_import(tmp_path, capsys, [good_bag], extra=["--marker", JOINTS])
     assert rc == 2 and "expected std_msgs/Bool" in err and files == []
+
+
+def test_segmenting_with_depth_anything_replaces_the_missing_camera_depth(take, tmp_path, capsys):
+    """A bag without a depth camera, segmented with the dam backend (a tiny random-weight model: the
+    production loading and preprocessing, offline): every frame gets its own normalised depth."""
+    from console.perception.depth import make_depth
+    from console.perception.tiny import save_tiny_dam
+
+    bag = write_bag(tmp_path / "short.bag", take, "ros1", skip=(DEPTH,), marks=((0.5, "start"), (1.0, "stop")))
+    demos = tmp_path / "demos"
+    assert main(["import-bag", str(bag), "--profile", "torobo", "--out", str(demos), "--marker", MARKER]) == 0
+    episode = demos / "short_01.h5"
+    with open_episode(episode) as ep:
+        first, n = ep.frame(0).rgb, ep.num_frames
+    ids = take.ids[latest(take.cam_t, np.array([T0 + int(0.5e9)]))[0]]
+    prompts, _ = auto_prompt(BuiltinSegmenter(), first, np.stack([ids == ObjectId.SOCK, ids == ObjectId.FOOT]))
+    dam = make_depth("dam", model=str(save_tiny_dam(tmp_path / "dam")), input_size=126, device="cpu")
+    seg = segment_episode(episode, prompts, BuiltinSegmenter(), dam)
+    assert (seg.frames, seg.depth) == (n, "dam") and n == 11
+    with open_episode(episode) as ep:
+        depth = ep.array("depth")
+        assert ep.meta.imported["segmentation"]["depth"] == "dam" and ep.array("masks").any(axis=(2, 3)).all()
+        assert depth.min() >= 0.0 and np.allclose(depth.max(axis=(1, 2)), 1.0)  # per-frame normalised
+        np.testing.assert_allclose(depth[3], dam.estimate(ep.frame(3).rgb), atol=1e-6)
+    capsys.readouterr()
 
 
 SEGMENT_UNTIL_KILLED = """
