@@ -315,7 +315,9 @@ def run_cli(args) -> int:
     if runner is None and setup.policy != "expert":
         from console.app import load_runner
 
-        load_runner(setup.policy)  # one-line error before any worker starts
+        checked = load_runner(setup.policy)  # one-line error before any worker starts
+        if hasattr(checked, "close"):
+            checked.close()  # a policy worker process (lerobot:DIR): each episode worker starts its own
     start = time.monotonic()
     results = run_specs(setup, specs, workers, args.ray, runner=runner)
     out = {"policy": args.policy, "segmenter": args.segmenter if args.policy != "expert" else None,

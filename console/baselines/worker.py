@@ -96,12 +96,13 @@ class LeRobotBackend:
             raise ValueError(f"the checkpoint reads cameras {images}; the console has one RGB camera")
         self.image_key = images[0]
         c, h, w = config.input_features[self.image_key].shape
+        self.image_hw = (h, w)
         state = config.input_features.get("observation.state")
         if state is None or tuple(state.shape) != (30,):
             got = None if state is None else list(state.shape)
             raise ValueError(f"observation.state has shape {got}; ours is 30 (14 angles, 14 torques, 2 thumbs)")
-        self.observation = {
-            "rgb": P.spec_of([h, w, c], "uint8"),
+        self.observation = {  # any camera size of the trained aspect ratio, resized as our policy does
+            "rgb": P.spec_of([None, None, c], "uint8"),
             "q_arm": P.spec_of([14], "float32"),
             "tau_arm": P.spec_of([14], "float32"),
             "tactile": P.spec_of([2], "float32"),
@@ -115,6 +116,11 @@ class LeRobotBackend:
         torch = self.torch
         state = np.concatenate([obs["q_arm"], obs["tau_arm"], obs["tactile"]]).astype(np.float32)
         image = torch.from_numpy(np.array(obs["rgb"])).permute(2, 0, 1).float() / 255.0  # a writable copy
+        (h, w), got = self.image_hw, tuple(image.shape[1:])
+        if got != (h, w):
+            if abs(got[0] * w - got[1] * h) > max(h, w):  # more than a pixel off the trained aspect
+                raise ValueError(f"camera {got[1]}x{got[0]} has another aspect ratio than the trained {w}x{h}")
+            image = torch.nn.functional.interpolate(image[None], size=(h, w), mode="area")[0]
         batch = {"observation.state": torch.from_numpy(state)[None], self.image_key: image[None],
                  "task": ["put the sock on the person's foot"]}
         with torch.inference_mode():
