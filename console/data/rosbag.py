@@ -193,56 +193,89 @@ def plan_import(bag: Path, profile: RobotProfile, out_dir: Path, marker: str | N
     One plan per bag, or with ``marker`` (a topic of std_msgs/Bool, true while a take runs, or
     std_msgs/String "start"/"stop") one per marked take, named ``<bag>_01``, ``<bag>_02``, ..."""
     bag = Path(bag)
-    streams = profile_streams(profile)
     with open_bag(bag) as reader:
         fmt = "ros1" if not reader.is2 else "rosbag2"
         by_topic: dict[str, list] = {}
         for conn in reader.connections:
             by_topic.setdefault(conn.topic, []).append(conn)
-        present, missing = [], []
-        for s in streams:
-            conns = by_topic.get(s.topic.name, [])
-            for conn in conns:
-                if conn.msgtype != s.topic.ros2_type:
-                    raise UserError(f"bag {bag}: topic {s.topic.name} has type {conn.msgtype.replace('/msg/', '/')}"
-                                    f", the robot profile ({profile.source.name}) says {s.topic.type}")
-            if not conns:
-                if s.required:
-                    topics = ", ".join(sorted(by_topic)) or "none"
-                    raise UserError(f"bag {bag} has no {s.role} topic {s.topic.name} (robot profile "
-                                    f"{profile.source.name}); its topics: {topics[:300]}")
-                missing.append(s.role)
-            else:
-                present.append(s)
-        marker_conns = _marker_connections(bag, by_topic, marker)
-        role_of = {c.id: s.role for s in present for c in by_topic[s.topic.name]}
-        role_of.update({c.id: "marker" for c in marker_conns})
-        marks: list[tuple[int, bool]] = []
-        times: dict[str, list[int]] = {s.role: [] for s in present}
-        names: list[str] = []
-        named_at = None  # record time when every arm joint has had a position (a robot may split them)
-        efforts = True
-        image_size = depth_size = None
-        conns = [c for s in present for c in by_topic[s.topic.name]] + marker_conns
-        for conn, t, raw in reader.messages(connections=conns):
-            role = role_of[conn.id]
-            if role == "marker":
-                marks.append((t, _marker_on(reader.deserialize(raw, conn.msgtype), bag, marker)))
-                continue
-            times[role].append(t)
-            if role == "joint_states" and len(times[role]) <= NAME_SAMPLES:
-                msg = reader.deserialize(raw, conn.msgtype)
-                names += [n for n in map(profile.our_name, msg.name) if n not in names]
-                efforts = efforts and len(msg.effort) == len(msg.name)
-                if named_at is None and set(ARM_JOINTS) <= set(names):
-                    named_at = t
-            elif role == "camera" and image_size is None:
-                image_size = decode_image(reader.deserialize(raw, conn.msgtype), conn.msgtype).shape[:2]
-            elif role == "depth" and depth_size is None:
-                depth_size = decode_depth_m(reader.deserialize(raw, conn.msgtype), 1.0).shape
-    t = {role: np.asarray(v, np.int64) for role, v in times.items()}
+        present, missing = _streams_in(bag, profile, by_topic)
+        scan = _scan(reader, bag, profile, present, by_topic, _marker_connections(bag, by_topic, marker), marker)
+    t = scan.times
+    start = max(scan.named_at, t["camera"][0])
+    end = min(t["joint_states"][-1], t["camera"][-1])
+    if end < start:
+        raise UserError(f"bag {bag}: the joint states and the camera never overlap in time")
+    spans = [(start, end, None)] if marker is None else _takes(scan.marks, start, end, bag, marker)
+    plans = []
+    for a, b, take in spans:
+        episode = episode_path_for(bag, out_dir, None if take is None else take["index"])
+        if episode.exists():
+            raise UserError(f"episode {episode} already exists; import into another --out or move it away")
+        ticks = a + np.arange((b - a) // TICK_NS + 1, dtype=np.int64) * TICK_NS
+        plans.append(BagPlan(bag, episode, fmt, present, missing, ticks, scan.joint_names, scan.image_size,
+                             {role: len(v) for role, v in t.items()},
+                             {role: stream_gaps(v, a, int(ticks[-1])) for role, v in t.items()}, scan.efforts, take))
+    return plans
+
+
+def _streams_in(bag: Path, profile: RobotProfile, by_topic: dict) -> tuple[tuple[Stream, ...], tuple[str, ...]]:
+    """The profile's streams the bag has (types checked) and the optional roles it lacks."""
+    present, missing = [], []
+    for s in profile_streams(profile):
+        conns = by_topic.get(s.topic.name, [])
+        for conn in conns:
+            if conn.msgtype != s.topic.ros2_type:
+                raise UserError(f"bag {bag}: topic {s.topic.name} has type {conn.msgtype.replace('/msg/', '/')}"
+                                f", the robot profile ({profile.source.name}) says {s.topic.type}")
+        if conns:
+            present.append(s)
+        elif s.required:
+            topics = ", ".join(sorted(by_topic)) or "none"
+            raise UserError(f"bag {bag} has no {s.role} topic {s.topic.name} (robot profile "
+                            f"{profile.source.name}); its topics: {topics[:300]}")
+        else:
+            missing.append(s.role)
+    return tuple(present), tuple(missing)
+
+
+@dataclass(frozen=True)
+class _Scan:
+    """Pass 1: what the bag holds, read without decoding more than the first samples."""
+
+    times: dict[str, np.ndarray]  # role -> record times, ns
+    marks: list[tuple[int, bool]]  # marker messages: (time, a take runs from here)
+    joint_names: tuple[str, ...]  # ours the joint states name, CANONICAL_JOINTS order
+    named_at: int  # when every arm joint has had a position (a robot may split them over messages)
+    efforts: bool
+    image_size: tuple[int, int]
+
+
+def _scan(reader, bag: Path, profile: RobotProfile, present, by_topic, marker_conns, marker) -> _Scan:
+    role_of = {c.id: s.role for s in present for c in by_topic[s.topic.name]}
+    role_of.update({c.id: "marker" for c in marker_conns})
+    times: dict[str, list[int]] = {s.role: [] for s in present}
+    marks: list[tuple[int, bool]] = []
+    names: list[str] = []
+    named_at, efforts, image_size, depth_size = None, True, None, None
+    for conn, t, raw in reader.messages(connections=[*(c for s in present for c in by_topic[s.topic.name]),
+                                                     *marker_conns]):
+        role = role_of[conn.id]
+        if role == "marker":
+            marks.append((t, _marker_on(reader.deserialize(raw, conn.msgtype), bag, marker)))
+            continue
+        times[role].append(t)
+        if role == "joint_states" and len(times[role]) <= NAME_SAMPLES:
+            msg = reader.deserialize(raw, conn.msgtype)
+            names += [n for n in map(profile.our_name, msg.name) if n not in names]
+            efforts = efforts and len(msg.effort) == len(msg.name)
+            if named_at is None and set(ARM_JOINTS) <= set(names):
+                named_at = t
+        elif role == "camera" and image_size is None:
+            image_size = decode_image(reader.deserialize(raw, conn.msgtype), conn.msgtype).shape[:2]
+        elif role == "depth" and depth_size is None:
+            depth_size = decode_depth_m(reader.deserialize(raw, conn.msgtype), 1.0).shape
     for role in ("joint_states", "camera"):
-        if not len(t[role]):
+        if not times[role]:
             raise UserError(f"bag {bag} has no messages on its {role} topic")
     lacking = [j for j in ARM_JOINTS if j not in names]
     if lacking:
@@ -252,22 +285,8 @@ def plan_import(bag: Path, profile: RobotProfile, out_dir: Path, marker: str | N
     if depth_size is not None and depth_size != image_size:
         raise UserError(f"bag {bag}: depth images are {depth_size[1]}x{depth_size[0]}, the camera's "
                         f"{image_size[1]}x{image_size[0]}: the profile's depth_topic must be aligned to the camera")
-    start = max(named_at, t["camera"][0])
-    end = min(t["joint_states"][-1], t["camera"][-1])
-    if end < start:
-        raise UserError(f"bag {bag}: the joint states and the camera never overlap in time")
-    spans = [(start, end, None)] if marker is None else _takes(marks, start, end, bag, marker)
-    plans = []
-    for a, b, take in spans:
-        episode = episode_path_for(bag, out_dir, None if take is None else take["index"])
-        if episode.exists():
-            raise UserError(f"episode {episode} already exists; import into another --out or move it away")
-        ticks = a + np.arange((b - a) // TICK_NS + 1, dtype=np.int64) * TICK_NS
-        plans.append(BagPlan(bag, episode, fmt, tuple(present), tuple(missing), ticks,
-                             tuple(j for j in CANONICAL_JOINTS if j in names), tuple(image_size),
-                             {role: len(v) for role, v in t.items()},
-                             {role: stream_gaps(v, a, int(ticks[-1])) for role, v in t.items()}, efforts, take))
-    return plans
+    return _Scan({role: np.asarray(v, np.int64) for role, v in times.items()}, marks,
+                 tuple(j for j in CANONICAL_JOINTS if j in names), named_at, efforts, tuple(image_size))
 
 
 def _marker_connections(bag: Path, by_topic: dict, marker: str | None) -> list:
