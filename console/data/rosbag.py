@@ -162,20 +162,20 @@ def _first_line(err: BaseException) -> str:
 
 
 # -- decoding -------------------------------------------------------------------------------------
-def decode_image(msg, msgtype: str) -> np.ndarray:
+def decode_image(msg, msgtype: str, bag: Path) -> np.ndarray:
     """A sensor_msgs CompressedImage or Image (rosbags' message) as (H, W, 3) uint8 RGB."""
     try:
         return rgb_from_compressed(msg) if msgtype.endswith("CompressedImage") else rgb_from_image(msg)
     except ValueError as err:
-        raise UserError(f"a camera image: {err}") from None
+        raise UserError(f"bag {bag}: a camera image does not decode: {err}") from None
 
 
-def decode_depth_m(msg, m_per_unit: float) -> np.ndarray:
+def decode_depth_m(msg, m_per_unit: float, bag: Path) -> np.ndarray:
     """A sensor_msgs Image of depth (16UC1 in ``m_per_unit``, 32FC1 in m) as (H, W) float32 m, 0 = none."""
     try:
         return depth_from_image(msg, m_per_unit)
     except ValueError as err:
-        raise UserError(f"a depth image: {err}") from None
+        raise UserError(f"bag {bag}: a depth image does not decode: {err}") from None
 
 
 # -- checking a bag (pass 1) ----------------------------------------------------------------------
@@ -271,9 +271,9 @@ def _scan(reader, bag: Path, profile: RobotProfile, present, by_topic, marker_co
             if named_at is None and set(ARM_JOINTS) <= set(names):
                 named_at = t
         elif role == "camera" and image_size is None:
-            image_size = decode_image(reader.deserialize(raw, conn.msgtype), conn.msgtype).shape[:2]
+            image_size = decode_image(reader.deserialize(raw, conn.msgtype), conn.msgtype, bag).shape[:2]
         elif role == "depth" and depth_size is None:
-            depth_size = decode_depth_m(reader.deserialize(raw, conn.msgtype), 1.0).shape
+            depth_size = decode_depth_m(reader.deserialize(raw, conn.msgtype), 1.0, bag).shape
     for role in ("joint_states", "camera"):
         if not times[role]:
             raise UserError(f"bag {bag} has no messages on its {role} topic")
@@ -389,9 +389,9 @@ class _Latest:
         if pending is not None:
             msg = self.reader.deserialize(*pending)
             if role == "camera":
-                image = decode_image(msg, pending[1])
+                image = decode_image(msg, pending[1], self.plan.bag)
             else:
-                image = self.depth_signal(decode_depth_m(msg, self.profile.camera.depth_m_per_unit))
+                image = self.depth_signal(decode_depth_m(msg, self.profile.camera.depth_m_per_unit, self.plan.bag))
             if image.shape[:2] != self.plan.image_size:
                 raise UserError(f"bag {self.plan.bag}: a {role} image is {image.shape[1]}x{image.shape[0]}, "
                                 f"the first was {self.plan.image_size[1]}x{self.plan.image_size[0]}")

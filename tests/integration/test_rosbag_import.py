@@ -330,6 +330,7 @@ def test_bad_inputs_are_one_line_exit_2_and_write_nothing(take, good_bag, tmp_pa
     cut.write_bytes(good_bag.read_bytes()[: good_bag.stat().st_size // 2])
     cut_mcap = write_bag(tmp_path / "cut_mcap", take, "mcap") / "cut_mcap.mcap"
     cut_mcap.write_bytes(cut_mcap.read_bytes()[: cut_mcap.stat().st_size // 2])
+    broken = write_bag(tmp_path / "broken.bag", take, "ros1", broken_image=20)
     cases = [
         ([tmp_path / "missing.bag"], "does not exist"),
         ([cut], "is not a readable ros1 bag"),
@@ -340,6 +341,7 @@ def test_bad_inputs_are_one_line_exit_2_and_write_nothing(take, good_bag, tmp_pa
         ([no_joints], f"has no joint_states topic {JOINTS}"),
         ([wrong_type], f"topic {TACTILE} has type std_msgs/Float32MultiArray, the robot profile"),
         ([good_bag, good_bag], "would both become good.h5"),
+        ([broken], "broken.bag: a camera image does not decode"),  # found while writing: the partial goes
     ]
     for bags, message in cases:
         rc, err, files = run_import(tmp_path, capsys, bags)
