@@ -60,7 +60,7 @@ class Message:
 def encode(msg: Message) -> bytes:
     specs, blobs = [], []
     for name, value in msg.arrays.items():
-        arr = np.ascontiguousarray(value)
+        arr = np.asarray(value)  # tobytes() is C order whatever the layout; 0-d arrays stay 0-d
         if arr.dtype.name not in DTYPES:
             raise ProtocolError(f"array {name!r} has dtype {arr.dtype}, not one of {DTYPES}")
         specs.append({"name": name, "dtype": arr.dtype.name, "shape": list(arr.shape)})

@@ -93,9 +93,9 @@ def test_a_worker_killed_mid_run_holds_the_robot_with_a_fault_naming_it(make_loo
 
 
 def test_a_worker_answering_later_than_allowed_holds_the_run(make_loop, worker):
-    # Answers the first 3 steps at once, then takes 2.5 s per step: past the 1 s allowed here (the
-    # console allows one 50 ms tick; a longer limit keeps the test's fast steps fast on a busy machine).
-    w = worker("--test-delay-ms", "2500", "--test-delay-after", "3", step_timeout_s=1.0)
+    # Answers the first 3 steps at once, then takes 6 s per step: past the 2 s allowed here (the
+    # console allows one 50 ms tick; a longer limit keeps the fast steps in time on a busy machine).
+    w = worker("--test-delay-ms", "6000", "--test-delay-after", "3", step_timeout_s=2.0)
     loop = make_loop(policy=w)
     wait_for_camera(loop)
     prompt_both(loop)
@@ -104,7 +104,7 @@ def test_a_worker_answering_later_than_allowed_holds_the_run(make_loop, worker):
     snap = loop.bus.latest()
     assert modes == [Mode.AUTONOMOUS] * 3 + [Mode.HOLD] * 2, modes
     assert snap.safety.fault.rule == SafetyRule.POLICY_FAILURE
-    assert "no answer to step within 1000 ms" in snap.safety.fault.detail, snap.safety.fault.detail
+    assert "no answer to step within 2000 ms" in snap.safety.fault.detail, snap.safety.fault.detail
     assert w.proc.wait(10) is not None, "a late worker is stopped (its answer would be out of step)"
 
 
