@@ -147,6 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="small: networks a CPU can train; lerobot: LeRobot's default sizes")
     bt.add_argument("--pretrained-backbone", action="store_true",
                     help="start from ImageNet ResNet weights (downloaded by torchvision: needs the network)")
+    bt.add_argument("--temporal-ensemble", type=float, default=None, metavar="COEFF",
+                    help="ACT: predict a chunk every tick and average them (ACT's paper: 0.01)")
 
     # --- bench ------------------------------------------------------------------------------
     b = sub.add_parser("bench", help="speed measurements, one JSON object on the last line")

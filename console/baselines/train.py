@@ -49,7 +49,7 @@ class TrainedBaseline:
 
 
 def train_command(policy: str, dataset: Path, out: Path, steps: int, batch_size: int, device: str,
-                  size: str, pretrained_backbone: bool) -> list[str]:
+                  size: str, pretrained_backbone: bool, temporal_ensemble: float | None = None) -> list[str]:
     """The lerobot-train arguments (draccus syntax) for one run."""
     env = installed_env()
     cmd = [
@@ -64,6 +64,8 @@ def train_command(policy: str, dataset: Path, out: Path, steps: int, batch_size:
         cmd.append("--policy.pretrained_backbone_weights=null")
     if size == "small":
         cmd += SMALL[policy]
+    if temporal_ensemble is not None:  # ACT's ensembling: a new chunk every tick, averaged (ACT paper: 0.01)
+        cmd += [f"--policy.temporal_ensemble_coeff={temporal_ensemble}", "--policy.n_action_steps=1"]
     return cmd
 
 
@@ -79,9 +81,11 @@ def pick_device(device: str) -> str:
 
 def train_baseline(policy: str, demos: Path, out_dir: Path, *, steps: int = 2000, batch_size: int = 8,
                    device: str = "auto", size: str = "small", pretrained_backbone: bool = False,
-                   log=print) -> TrainedBaseline:
+                   temporal_ensemble: float | None = None, log=print) -> TrainedBaseline:
     if policy not in POLICIES:
         raise UserError(f"unknown baseline {policy!r}: {' or '.join(POLICIES)}")
+    if temporal_ensemble is not None and policy != "act":
+        raise UserError("--temporal-ensemble is ACT's (Diffusion Policy executes its action steps in turn)")
     if steps < 1 or batch_size < 1:
         raise UserError(f"--steps and --batch-size must be at least 1, got {steps} and {batch_size}")
     demos, out_dir = Path(demos), Path(out_dir)
@@ -100,7 +104,8 @@ def train_baseline(policy: str, demos: Path, out_dir: Path, *, steps: int = 2000
     with tempfile.TemporaryDirectory(prefix="dressing-lerobot-") as tmp:
         dataset = Path(tmp) / "dataset"
         export = export_lerobot(listing.complete, dataset, progress=log, policy_inputs_only=True)
-        cmd = train_command(policy, dataset, partial, steps, batch_size, device, size, pretrained_backbone)
+        cmd = train_command(policy, dataset, partial, steps, batch_size, device, size, pretrained_backbone,
+                            temporal_ensemble)
         log(f"baselines: training {policy} ({size}) on {export.episodes} demos, {export.frames} frames, "
             f"{steps} steps on {device}: {' '.join(cmd)}")
         env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1", "TOKENIZERS_PARALLELISM": "false"}
@@ -129,5 +134,6 @@ def run_cli(args) -> int:
     if args.policy is None or args.demos is None or args.out is None:
         raise UserError("baselines train needs a policy (act or diffusion), --demos DIR and --out DIR")
     train_baseline(args.policy, Path(args.demos), Path(args.out), steps=args.steps, batch_size=args.batch_size,
-                   device=args.device, size=args.size, pretrained_backbone=args.pretrained_backbone)
+                   device=args.device, size=args.size, pretrained_backbone=args.pretrained_backbone,
+                   temporal_ensemble=args.temporal_ensemble)
     return 0
