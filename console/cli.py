@@ -69,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--image-size", type=int, default=128, help="camera width in px (height = 3/4)")
     d.add_argument("--ticks", type=int, default=210)
+    d.add_argument("--masks", default="builtin", choices=["builtin", "oracle"],
+                   help="builtin: the console's segmenter, each object auto-clicked once in clear view, tracking (the "
+                   "masks a policy sees online; default); oracle: the renderer's exact masks")
 
     # --- train ------------------------------------------------------------------------------
     t = sub.add_parser("train", help="train the policy on demonstration episodes")

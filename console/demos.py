@@ -4,20 +4,30 @@ Wiring above sim and data (the sim never imports the episode writer), like ``con
 
 The paper's demonstration set: the mannequin-size 19 cm foot at 30, 40 and 50 degrees, four demos per
 angle, 210 ticks at 20 Hz, known background. Each frame carries the rendered RGB, the sock and foot
-masks from the renderer's ids, the sim Depth signal (relative inverse depth), the arm joints, torques,
-thumb tactile, the command and the phase.
+masks, the sim Depth signal (relative inverse depth), the arm joints, torques, thumb tactile, the
+command and the phase. The masked depth the policy trains on is made from these masks and depth.
+
+Masks (``--masks``): ``oracle`` takes them from the renderer's object ids; ``builtin`` (the default) runs
+the console's builtin segmenter the way an online run does: clicked on the first frame by
+``auto_prompt`` (an operator's clicks, seeded from the sim truth), then tracking through the episode.
+Training on these teaches the policy the edges and flicker it will see online instead of the oracle's
+perfect ones. The episode's ``mask_source`` and ``prompts`` say which masks it holds and how they were
+seeded. A segmenter failure mid-demo stops the command with one line and that demo is not written.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
 
 from console.data.frame import EpisodeFrame, EpisodeMeta
 from console.errors import UserError
-from console.robot.state import ObjectId
+from console.perception.evaluation import click_new_objects
+from console.perception.oracle import oracle_masks
+from console.perception.segmenter import Segmenter, make_segmenter
+from console.robot.state import OBJECTS, ObjectId
 from console.sim.evaluate import observe
 from console.sim.expert import ScriptedExpert
 from console.sim.judge import Judge
@@ -28,6 +38,49 @@ from console.sim.world import DressingWorld
 DEMO_ANGLES = (30.0, 40.0, 50.0)
 DEMO_FOOT_CM = 19.0
 DEMO_TICKS = 210
+MASK_SOURCES = ("oracle", "builtin")
+DEFAULT_MASKS = "builtin"  # the console's default online segmenter: train on the masks it will run on
+
+
+class DemoSegmentationError(Exception):
+    """The segmenter failed on a demo frame (the demo is discarded)."""
+
+
+class SegmentedMasks:
+    """Masks of one demo from a click-prompted segmenter, as online: each object is clicked (by
+    ``click_new_objects``, an operator's clicks chosen from the truth) on the first frame it is in
+    clear view, and tracked from there; before its click its mask is empty."""
+
+    def __init__(self, name: str, make: Callable[[], Segmenter] | None = None) -> None:
+        self.name = name
+        self.make = make or (lambda: make_segmenter(name))
+        self.segmenter = self.make()
+        self.prompts = None  # the clicks so far (PromptSet)
+        self.prompt_ticks: dict[str, int] = {}  # object -> the tick it was clicked on
+
+    def __call__(self, tick: int, rgb: np.ndarray, object_ids: np.ndarray) -> np.ndarray:
+        try:
+            clicked = click_new_objects(self.make, rgb, oracle_masks(object_ids), self.prompts)
+            if clicked is not None:
+                for obj in OBJECTS:
+                    if not clicked.get(obj).empty:
+                        self.prompt_ticks.setdefault(obj, tick)
+                self.prompts = clicked
+                masks = self.segmenter.set_prompts(rgb, clicked).masks
+            elif self.prompts is None:
+                masks = np.zeros((len(OBJECTS), *rgb.shape[:2]), bool)  # nothing clicked yet: no masks
+            else:
+                masks = self.segmenter.track(rgb).masks
+        except Exception as err:  # noqa: BLE001 - any backend failure discards the demo
+            first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+            raise DemoSegmentationError(f"{self.name} segmenter failed at tick {tick}: {first}") from None
+        return np.asarray(masks, bool)
+
+    def check_complete(self) -> None:
+        """Every object was clicked at some tick, else the demo is a failure (no mask to learn from)."""
+        missing = [obj for obj in OBJECTS if obj not in self.prompt_ticks]
+        if missing:
+            raise DemoSegmentationError(f"{', '.join(missing)} never came into clear view: nothing to click")
 
 
 def demo_conditions(count: int, seed: int = 0) -> list[tuple[SceneCondition, int]]:
@@ -40,16 +93,20 @@ def demo_conditions(count: int, seed: int = 0) -> list[tuple[SceneCondition, int
 
 
 def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: int, ticks: int,
-                image_width: int) -> Iterator[tuple[EpisodeFrame, object]]:
+                image_width: int, segmented: SegmentedMasks | None = None) -> Iterator[tuple[EpisodeFrame, object]]:
     """The frames of one expert demo (and each tick's WorldStep). The image is the camera's view at
-    the start of the tick, the command the expert's answer to it; q/tau are measured then too."""
+    the start of the tick, the command the expert's answer to it; q/tau are measured then too.
+    Masks from ``segmented`` (a fresh one per demo), else the oracle's."""
     step = world.reset(condition, seed)
     expert = ScriptedExpert(model, condition, seed)
     arm = model.arm_indices
     for tick in range(ticks):
         obs = observe(world, step, image_width)
         command = expert.act(step)
-        masks = np.stack([obs.object_ids == ObjectId.SOCK, obs.object_ids == ObjectId.FOOT])
+        if segmented is None:
+            masks = np.stack([obs.object_ids == ObjectId.SOCK, obs.object_ids == ObjectId.FOOT])
+        else:
+            masks = segmented(tick, obs.rgb, obs.object_ids)
         yield EpisodeFrame(
             t=tick * world.dt,
             rgb=obs.rgb,
@@ -66,18 +123,24 @@ def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: in
         step = world.step(command)
 
 
-def demo_meta(model, condition: SceneCondition, seed: int) -> EpisodeMeta:
+def demo_meta(model, condition: SceneCondition, seed: int, masks: str = "oracle") -> EpisodeMeta:
     return EpisodeMeta(kind="demo", joint_names=list(model.joint_names), foot_length_cm=condition.foot_length_cm,
                        foot_angle_deg=condition.foot_angle_deg, background=condition.background,
                        motion_pattern="parallel+alternating", source="expert", seed=seed,
-                       notes="scripted expert in the sim")
+                       notes=f"scripted expert in the sim, {masks} masks", mask_source=masks)
 
 
 def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ticks: int = DEMO_TICKS,
-                model=None, progress=print) -> list[Path]:
-    """Write ``count`` demos into ``out`` (created); returns the files. Each file is committed whole."""
+                model=None, progress=print, masks: str = DEFAULT_MASKS,
+                segmenter_factory: Callable[[], Segmenter] | None = None) -> list[Path]:
+    """Write ``count`` demos into ``out`` (created); returns the files. Each file is committed whole.
+
+    ``masks``: "oracle" or a segmenter name ("builtin"); ``segmenter_factory`` builds that segmenter
+    (default: the registered backend of that name)."""
     from console.data.episodes import EpisodeWriter
 
+    if masks not in MASK_SOURCES:
+        raise UserError(f"--masks must be one of {', '.join(MASK_SOURCES)}, got {masks!r}")
     if count < 1:
         raise UserError(f"--count must be at least 1, got {count}")
     if ticks < 1:
@@ -95,26 +158,36 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
     files = []
     for i, (cond, s) in enumerate(demo_conditions(count, seed)):
         path = out / f"demo_{i:03d}_angle{int(cond.foot_angle_deg)}_seed{s}.h5"
-        meta = demo_meta(model, cond, s)
+        meta = demo_meta(model, cond, s, masks)
+        segmented = None if masks == "oracle" else SegmentedMasks(masks, segmenter_factory)
         judge = Judge(ticks)
         writer = EpisodeWriter(path, meta)
         try:
-            for frame, step in demo_frames(model, world, cond, s, ticks, width):
+            for frame, step in demo_frames(model, world, cond, s, ticks, width, segmented):
                 writer.append(frame)
                 judge.observe(step)
             result = judge.result()
             meta.outcome = result.to_dict()
+            if segmented is not None:
+                segmented.check_complete()
+                meta.prompts = segmented.prompts.to_json()
+                meta.notes += f"; clicked at ticks {segmented.prompt_ticks}"
             writer.close(meta)
+        except DemoSegmentationError as err:
+            writer.discard()
+            raise UserError(f"demo {i + 1}/{count} ({path.name}) not written: {err}") from None
         except BaseException:
             writer.discard()
             raise
         files.append(path)
         if progress is not None:
             progress(f"demo {i + 1}/{count}: {path.name} angle {cond.foot_angle_deg:g} seed {s} "
-                     f"phase {result.final_phase.name.lower()} ({ticks} ticks, {width}x{image_height(width)})")
+                     f"phase {result.final_phase.name.lower()} ({ticks} ticks, {width}x{image_height(width)}, "
+                     f"{masks} masks)")
     return files
 
 
 def run_cli(args) -> int:
-    write_demos(Path(args.out), int(args.count), int(args.seed), int(args.image_size), int(args.ticks))
+    write_demos(Path(args.out), int(args.count), int(args.seed), int(args.image_size), int(args.ticks),
+                masks=args.masks)
     return 0

@@ -28,7 +28,7 @@ import numpy as np
 
 from console.errors import UserError
 from console.perception.depth import make_depth
-from console.perception.evaluation import auto_prompt
+from console.perception.evaluation import click_new_objects
 from console.perception.oracle import oracle_masks
 from console.perception.pipeline import PerceptionPipeline
 from console.perception.segmenter import make_segmenter
@@ -57,14 +57,14 @@ class PolicyController:
         self.runner.reset()
         self.pipeline = PerceptionPipeline(make_segmenter(self.segmenter), make_depth("sim"))
         self.q_target = None
-        self.prompted = False
 
     def act(self, obs) -> np.ndarray:
         truth = SceneTruth(obs.object_ids, Phase.APPROACH, 0.0, None, False, False, obs.depth_m)
-        if not self.prompted and self.pipeline.segmenter.needs_prompts:
-            prompts, _ = auto_prompt(make_segmenter(self.segmenter), obs.rgb, oracle_masks(obs.object_ids))
-            self.pipeline.set_prompts(prompts)
-        self.prompted = True
+        if self.pipeline.segmenter.needs_prompts:  # each object clicked once it is in clear view
+            prompts = click_new_objects(lambda: make_segmenter(self.segmenter), obs.rgb,
+                                        oracle_masks(obs.object_ids), self.pipeline.prompts)
+            if prompts is not None:
+                self.pipeline.set_prompts(prompts)
         p = self.pipeline.step(obs.rgb, truth)
         if p.error:
             raise UserError(f"perception failed during evaluation: {p.error}")

@@ -47,3 +47,6 @@ class EpisodeMeta:
     # False for an episode imported without masks (a rosbag): segment it before training on it.
     segmented: bool = True
     imported: dict = field(default_factory=dict)  # where an imported episode came from (data/rosbag.py)
+    # Which masks the frames hold: "oracle" (the renderer's object ids), "builtin" / "sam2" (that segmenter,
+    # prompted on the first frame); "" when not recorded (episodes written before this field).
+    mask_source: str = ""

@@ -10,7 +10,7 @@ does not import the simulator.
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import cv2
@@ -74,6 +74,30 @@ def auto_prompt(segmenter: Segmenter, rgb: np.ndarray, truth: np.ndarray, max_po
         if not changed:
             return prompts, pred
         pred = segmenter.set_prompts(rgb, prompts).masks
+
+
+def click_new_objects(make: Callable[[], Segmenter], rgb: np.ndarray, truth: np.ndarray,
+                      prompts: PromptSet | None, min_prompt_px: float = 40.0) -> PromptSet | None:
+    """The prompt set after an operator clicks, on this frame, every object that has come into clear
+    view (at least ``min_prompt_px`` px at 128 px width, scaled with the image area) and has no clicks
+    yet; None when nothing new was clicked. ``auto_prompt`` chooses the new clicks on a fresh segmenter
+    from ``make``; objects clicked earlier keep their clicks (and keep tracking).
+
+    In the sim the sock enters the camera's view only after a few ticks: clicking once on the first
+    frame would leave it without a prompt (an empty mask) for the whole episode.
+    """
+    current = prompts if prompts is not None else PromptSet(rgb.shape[:2])
+    need = min_prompt_px * (rgb.shape[1] / 128.0) ** 2
+    new = [k for k, obj in enumerate(OBJECTS) if current.get(obj).empty and np.count_nonzero(truth[k]) >= need]
+    if not new:
+        return None
+    only = np.zeros_like(truth, bool)
+    only[new] = truth[new]
+    clicked, _ = auto_prompt(make(), rgb, only)
+    for k in new:
+        for pt in clicked.get(OBJECTS[k]).points:
+            current = current.add(OBJECTS[k], pt.u, pt.v, pt.positive)
+    return current
 
 
 @dataclass(frozen=True)

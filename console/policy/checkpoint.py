@@ -19,7 +19,7 @@ from console.policy.data import Normalizer
 FORMAT = "dressing-console-policy"
 FORMAT_VERSION = 1
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "assets" / "policy_shipped.pt"
-SHIPPED_COMMAND = ("dressing-console demos --count 12 --out demos && "
+SHIPPED_COMMAND = ("dressing-console demos --count 12 --masks oracle --out demos && "
                    "dressing-console train --demos demos --out console/assets/policy_shipped.pt --seed 1")
 
 

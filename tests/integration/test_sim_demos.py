@@ -2,16 +2,24 @@
 
 from __future__ import annotations
 
+import json
+
 import h5py
 import numpy as np
+import pytest
 
 from console.cli import main
+from console.demos import write_demos
+from console.errors import UserError
+from console.perception.builtin import BuiltinSegmenter
+from console.perception.evaluation import iou
 from console.robot.state import Phase
 
 
 def test_demos_cli_writes_episodes(tmp_path, capsys):
     out = tmp_path / "demos"
-    assert main(["demos", "--count", "2", "--out", str(out), "--image-size", "64", "--ticks", "40"]) == 0
+    assert main(["demos", "--count", "2", "--out", str(out), "--image-size", "64", "--ticks", "40",
+                 "--masks", "oracle"]) == 0
     files = sorted(out.glob("*.h5"))
     assert len(files) == 2 and "demo 2/2" in capsys.readouterr().out
     with h5py.File(files[1]) as f:
@@ -28,3 +36,53 @@ def test_demos_cli_writes_episodes(tmp_path, capsys):
 def test_demos_cli_rejects_bad_size(tmp_path, capsys):
     assert main(["demos", "--count", "1", "--out", str(tmp_path / "d"), "--image-size", "20"]) == 2
     assert "width" in capsys.readouterr().err
+
+
+def test_builtin_masks_come_from_the_segmenter_clicked_when_each_object_is_in_view(tmp_path):
+    builtin = write_demos(tmp_path / "b", 1, image_width=64, ticks=24, masks="builtin", progress=None)[0]
+    oracle = write_demos(tmp_path / "o", 1, image_width=64, ticks=24, masks="oracle", progress=None)[0]
+    with h5py.File(builtin) as fb, h5py.File(oracle) as fo:
+        meta, meta_o = json.loads(fb.attrs["meta"]), json.loads(fo.attrs["meta"])
+        mb, mo = fb["frames/masks"][:], fo["frames/masks"][:]
+        assert np.array_equal(fb["frames/q"][:], fo["frames/q"][:])  # the expert does not read the masks
+        assert np.array_equal(fb["frames/depth"][:], fo["frames/depth"][:])
+    assert meta["mask_source"] == "builtin" and meta_o["mask_source"] == "oracle"
+    assert set(meta["prompts"]) == {"sock", "foot"} and meta_o["prompts"] == {}
+    assert not np.array_equal(mb, mo)  # segmenter edges, not the renderer's
+    foot = [iou(mb[t, 1], mo[t, 1]) for t in range(len(mb))]
+    assert min(foot) > 0.6  # the foot is clicked on the first frame and tracked
+    # the sock enters the view after a few ticks: no mask until then, then it is clicked and tracked
+    first_sock = int(np.argmax(mo[:, 0].reshape(len(mo), -1).any(1)))
+    assert first_sock > 0 and not mb[:first_sock, 0].any()
+    assert mb[-1, 0].any() and iou(mb[-1, 0], mo[-1, 0]) > 0.5
+
+
+class FailingBuiltin(BuiltinSegmenter):
+    """The real segmenter, failing on its ``fail_at``-th tracking call over all instances."""
+
+    calls = 0
+    fail_at = 30
+
+    def track(self, frame_rgb, truth=None):
+        type(self).calls += 1
+        if type(self).calls == self.fail_at:
+            raise RuntimeError("backend crashed\nsecond line of a traceback")
+        return super().track(frame_rgb, truth)
+
+
+def test_a_segmenter_failure_mid_demo_writes_nothing_of_that_demo(tmp_path):
+    out = tmp_path / "demos"
+    FailingBuiltin.calls = 0  # 20 ticks per demo: the first demo passes, the second fails mid-way
+    with pytest.raises(UserError) as err:
+        write_demos(out, 2, image_width=64, ticks=20, masks="builtin", progress=None,
+                    segmenter_factory=FailingBuiltin)
+    msg = str(err.value)
+    assert "demo 2/2" in msg and "not written" in msg and "backend crashed" in msg and "\n" not in msg
+    assert sorted(p.name for p in out.iterdir()) == ["demo_000_angle30_seed0.h5"]
+
+
+def test_demos_cli_rejects_unknown_masks(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["demos", "--count", "1", "--out", str(tmp_path / "d"), "--masks", "sam3"])
+    assert exc.value.code == 2 and "--masks" in capsys.readouterr().err
+    assert not (tmp_path / "d").exists()
