@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 import traceback
@@ -200,6 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--test-delay-ms", type=float, default=0.0, help="tests only: answer each step late")
     parser.add_argument("--test-delay-after", type=int, default=0, help="tests only: ... after this many steps")
     args = parser.parse_args(argv)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the console's to handle; we end with our stdin
     out_fd = os.dup(1)  # the protocol's; fd 1 now points at stderr, for any library's prints
     os.dup2(2, 1)
     backend, load_error = None, None

@@ -167,3 +167,10 @@ def test_a_lerobot_policy_needs_a_checkpoint_folder_and_the_environment(tmp_path
     monkeypatch.setenv("DRESSING_LEROBOT_ENV", str(tmp_path / "no-env"))
     with pytest.raises(UserError, match="no LeRobot environment at .*no-env: run `make baselines`"):
         worker_policy(f"lerobot:{tmp_path}")
+
+
+def test_ctrl_c_in_the_terminal_is_the_consoles_to_handle_not_the_workers(worker):
+    w = worker()
+    os.kill(w.pid, signal.SIGINT)  # what a Ctrl-C sends the whole foreground process group
+    assert w.step(observation(np.random.default_rng(4))).q_arm_next.shape == (14,)
+    assert w.proc.poll() is None
