@@ -23,7 +23,7 @@ from console.sim.scene import SKIN_TONES, UNKNOWN_BACKGROUNDS, SceneCondition
 PAPER_PARTICIPANTS = 10  # paper, evaluation section
 PAPER_FOOT_LENGTH_CM = (23.0, 26.5)  # paper: the shortest and the longest foot of the ten
 COHORT_BREADTH_RATIO_MEAN = 0.389  # breadth / length, East-Asian adults (notes/sim.md section 3, Kouchi 1998)
-COHORT_BREADTH_RATIO_SD = 0.017  # assumed (about 4 mm at 25 cm); clipped at +-2.5 SD
+COHORT_BREADTH_RATIO_SD = 0.017  # assumed (about 4 mm at 25 cm); clipped at +-2 SD
 COHORT_HEIGHT_SCALE_SD = 0.06  # assumed spread of the instep/arch height; clipped at +-2 SD
 COHORT_ANKLE_STIFFNESS_NM_RAD = (20.0, 120.0)  # assumed, log-uniform (the paper: limited flexibility hurt)
 COHORT_SKIN_TONES = ("light", "medium", "tan")  # assumed: tones drawn along this line of SKIN_TONES
@@ -119,7 +119,7 @@ def _paper_participants(seed: int) -> tuple[SimParticipant, ...]:
     lo_k, hi_k = COHORT_ANKLE_STIFFNESS_NM_RAD
     out = []
     for i in range(n):
-        z_breadth = float(np.clip(rng.normal(), -2.5, 2.5))
+        z_breadth = float(np.clip(rng.normal(), -2.0, 2.0))
         z_height = float(np.clip(rng.normal(), -2.0, 2.0))
         out.append(SimParticipant(
             participant_id=f"S{i + 1:02d}",

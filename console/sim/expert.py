@@ -33,6 +33,7 @@ from console.sim.variation import TrialVariation, draw_variation
 GATHER_TICKS, APPROACH_TICKS, STRETCH_TICKS, TOE_HEEL_TICKS, HEEL_ANKLE_TICKS = 25, 25, 20, 85, 45
 APPROACH_START_M, APPROACH_END_M = -0.15, -0.05  # arc length of the opening centre (beyond the toe)
 STRETCH_OVER_REQUIRED = 1.12  # the expert's opening width over the largest required width
+MIN_STRETCH_OVER_REQUIRED = 1.05  # a tight sock (a wide foot) is stretched less, never below this margin
 FINAL_OVERSHOOT_M = 0.006  # the slide aims this far past the end of the sock path
 FEEDBACK_GAIN = 0.3  # of the measured thumb-tip error added to the aim each tick, from the stretch on
 FEEDBACK_MAX_M = 0.02  # the most the aim moves off the plan
@@ -106,6 +107,7 @@ class ScriptedExpert:
         self.variation = draw_variation(condition, seed) if variation is None else variation
         self.foot = FootModel.of(condition, self.variation)
         self.rest_width = self.foot.rest_width * self.variation.grip_rest_width_scale
+        self.full_width = self._full_width()
         # the nominal reference foot: the pre-pose is the same whatever the trial drew
         self.reference_foot = FootModel.of(replace(condition, foot_breadth_ratio=None, foot_height_scale=None,
                                                    **GATHER_REFERENCE))
@@ -129,6 +131,16 @@ class ScriptedExpert:
         self._aimed: np.ndarray | None = None  # (2, 3) the plan's thumb tips of the last tick
         self._correction = np.zeros((2, 3))  # what the aim adds to the plan
 
+    def _full_width(self) -> float:
+        """The stretched opening's width: the usual margin over the widest girth, less where that would
+        strain this sock harder than the nominal foot's does (a wide foot, little fabric between the
+        thumbs). The tension, so the thumbs' forces, then stays near the paper's 19-22 N."""
+        f = self.foot
+        usual = STRETCH_OVER_REQUIRED * f.max_required_width
+        nominal = FootModel(f.length, f.angle_rad)
+        nominal_strain = STRETCH_OVER_REQUIRED * nominal.max_required_width / nominal.rest_width - 1.0
+        return min(usual, max(self.rest_width * (1.0 + nominal_strain), MIN_STRETCH_OVER_REQUIRED * f.max_required_width))
+
     @property
     def finish_tick(self) -> int:
         return int(math.ceil(self.bounds[-1]))
@@ -137,7 +149,7 @@ class ScriptedExpert:
         """The opening's plan at a tick (a pure function of the tick, the foot and the noise)."""
         f, k, b = self.foot, self.knobs, self.bounds
         w_rest = self.rest_width
-        w_full = STRETCH_OVER_REQUIRED * f.max_required_width * k.stretch
+        w_full = self.full_width * k.stretch
         s_toe_end, s_final = f.s_heel + 0.005, f.s_end + FINAL_OVERSHOOT_M
         lift, lead, pattern = 0.0, 0.0, "parallel"
         width = w_full

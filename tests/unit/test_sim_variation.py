@@ -185,3 +185,19 @@ def test_the_sock_is_drawn_where_the_grip_puts_the_opening(robot_model):
     lateral = (shifted.thumbs[0] - shifted.thumbs[1]) / np.linalg.norm(shifted.thumbs[0] - shifted.thumbs[1])
     assert (a.T_world_shape[:3, 3] - b.T_world_shape[:3, 3]) @ lateral == pytest.approx(0.004)
     assert a.object_id == ObjectId.SOCK
+
+
+def test_the_expert_stretches_a_tight_sock_less_but_wide_enough(robot_model):
+    from console.sim.expert import MIN_STRETCH_OVER_REQUIRED, STRETCH_OVER_REQUIRED, ScriptedExpert
+
+    nominal = ScriptedExpert(robot_model, COND, 0, variation=NOMINAL)
+    strain = nominal.full_width / nominal.rest_width - 1.0
+    assert nominal.full_width == pytest.approx(STRETCH_OVER_REQUIRED * nominal.foot.max_required_width)
+    wide = replace(COND, foot_breadth_ratio=0.41, foot_height_scale=1.1)
+    tight = ScriptedExpert(robot_model, wide, 0, variation=replace(NOMINAL, grip_rest_width_scale=0.95))
+    req = tight.foot.max_required_width
+    assert MIN_STRETCH_OVER_REQUIRED * req <= tight.full_width < STRETCH_OVER_REQUIRED * req
+    usual_strain = STRETCH_OVER_REQUIRED * req / tight.rest_width - 1.0  # 1.52 here, nominal 1.19
+    assert strain < tight.full_width / tight.rest_width - 1.0 < usual_strain - 0.1
+    loose = ScriptedExpert(robot_model, COND, 0, variation=replace(NOMINAL, grip_rest_width_scale=1.05))
+    assert loose.full_width == pytest.approx(STRETCH_OVER_REQUIRED * loose.foot.max_required_width)
