@@ -134,15 +134,20 @@ def by_participant(records: Sequence[EpisodeRecord]) -> list[dict]:
 
 
 def participant_statistics(rows: list[dict]) -> dict:
-    """Known vs unknown backgrounds, paired over participants: Wilcoxon signed-rank, Shapiro-Wilk on the
-    differences, Cohen's d_z with its noncentral-t 95 % interval (``console.trials.stats``)."""
+    """Known vs unknown backgrounds, paired over participants, on dress successes (the paper's test) and
+    on insert successes: Wilcoxon signed-rank, Shapiro-Wilk on the differences, Cohen's d_z with its
+    noncentral-t 95 % interval (``console.trials.stats``)."""
     both = [r for r in rows if r["known_trials"] and r["unknown_trials"]]
-    try:
-        c = paired_comparison("known", "unknown", [r["participant_id"] for r in both],
-                              [r["known_successes"] for r in both], [r["unknown_successes"] for r in both])
-    except UserError as err:
-        return {"known_vs_unknown": None, "note": str(err)}
-    return {"known_vs_unknown": json_safe(asdict(c)), "note": ""}
+    out: dict = {"note": ""}
+    for key, column in (("known_vs_unknown", "successes"), ("known_vs_unknown_insert", "insert_successes")):
+        try:
+            c = paired_comparison("known", "unknown", [r["participant_id"] for r in both],
+                                  [r[f"known_{column}"] for r in both], [r[f"unknown_{column}"] for r in both])
+        except UserError as err:
+            out[key], out["note"] = None, str(err)
+        else:
+            out[key] = json_safe(asdict(c))
+    return out
 
 
 def summarize(records: Sequence[EpisodeRecord]) -> dict:

@@ -111,6 +111,21 @@ def _tactile_plot(path: Path, rows: list[dict]) -> Path:
     return path
 
 
+def _comparison_lines(what: str, c: dict) -> list[str]:
+    e = c["effect"]
+    lines = [f"Known vs unknown backgrounds, {what} successes per participant, n = {len(c['participants'])} "
+             f"({c['nonzero_pairs']} with a nonzero difference):", ""]
+    if not c["nonzero_pairs"]:
+        return lines + ["every participant did equally well on both: no test or effect size is defined."]
+    return lines + [
+        f"- Wilcoxon signed-rank: W = {fmt_number(c['wilcoxon_statistic'], 1)}, p = {fmt_number(c['wilcoxon_pvalue'], 4)} "
+        f"(zero_method={c['zero_method']!r}, method={c['method']!r}, SciPy {c['scipy_version']})",
+        f"- Shapiro-Wilk on the differences: W = {fmt_number(c['shapiro_statistic'], 4)}, "
+        f"p = {fmt_number(c['shapiro_pvalue'], 4)}",
+        f"- Cohen's d_z = {fmt_number(e['dz'], 3)}, 95% CI [{fmt_number(e['ci_low'], 3)}, "
+        f"{fmt_number(e['ci_high'], 3)}] (noncentral t)"]
+
+
 def _markdown(s: dict) -> str:
     policy = s["policy"]
     out = [f"# Simulated evaluation: {policy}", "",
@@ -146,24 +161,12 @@ def _markdown(s: dict) -> str:
                            f"{r['known_insert_successes']}/{r['known_trials']}",
                            f"{r['unknown_insert_successes']}/{r['unknown_trials']}"] for r in s["by_participant"]]),
                 "", "## Statistics over participants", ""]
-        c = s["statistics"]["known_vs_unknown"]
-        if c is None:
-            out.append(s["statistics"]["note"])
+        stats = s["statistics"]
+        if stats["known_vs_unknown"] is None:
+            out.append(stats["note"])
         else:
-            e = c["effect"]
-            out += [f"Known vs unknown backgrounds, dress successes per participant, n = {len(c['participants'])} "
-                    f"({c['nonzero_pairs']} with a nonzero difference).", ""]
-            if not c["nonzero_pairs"]:
-                out.append("Every participant did equally well on both: no test or effect size is defined.")
-            else:
-                out += [
-                    f"- Wilcoxon signed-rank: W = {fmt_number(c['wilcoxon_statistic'], 1)}, "
-                    f"p = {fmt_number(c['wilcoxon_pvalue'], 4)} (zero_method={c['zero_method']!r}, "
-                    f"method={c['method']!r}, SciPy {c['scipy_version']})",
-                    f"- Shapiro-Wilk on the differences: W = {fmt_number(c['shapiro_statistic'], 4)}, "
-                    f"p = {fmt_number(c['shapiro_pvalue'], 4)}",
-                    f"- Cohen's d_z = {fmt_number(e['dz'], 3)}, 95% CI [{fmt_number(e['ci_low'], 3)}, "
-                    f"{fmt_number(e['ci_high'], 3)}] (noncentral t)"]
+            out += _comparison_lines("dress", stats["known_vs_unknown"])
+            out += [""] + _comparison_lines("insert", stats["known_vs_unknown_insert"])
     out += ["", "## Figures", "", "![success by foot size](success_by_foot_size.png)",
             "![thumb force by foot size](tactile_by_foot_size.png)"]
     if "by_participant" in s:
@@ -184,10 +187,11 @@ def _write(work: Path, s: dict) -> None:
         row.update({f"max_tactile_{p}_n": v for p, v in zip(PHASES, row.pop("max_tactile_n"), strict=True)})
     if "by_participant" in s:
         tables["per_participant"] = s["by_participant"]
-        c = s["statistics"]["known_vs_unknown"]
-        tables["statistics"] = [] if c is None else [
-            {k: v for k, v in c.items() if not isinstance(v, list | dict)}
-            | {f"effect_{k}": v for k, v in c["effect"].items()}]
+        tables["statistics"] = [
+            {"outcome": what} | {k: v for k, v in c.items() if not isinstance(v, list | dict)}
+            | {f"effect_{k}": v for k, v in c["effect"].items()}
+            for what, c in (("dress", s["statistics"]["known_vs_unknown"]),
+                            ("insert", s["statistics"]["known_vs_unknown_insert"])) if c is not None]
     for name, rows in tables.items():
         write_csv(work / f"{name}.csv", [_flat(r) for r in rows])
     _foot_bin_plot(work / "success_by_foot_size.png", s["by_foot_bin"], s["policy"])

@@ -52,6 +52,8 @@ def test_participants_and_the_paired_statistics():
     ref = paired_comparison("known", "unknown", [r["participant_id"] for r in rows], known, unknown)
     assert c["wilcoxon_pvalue"] == ref.wilcoxon_pvalue and c["effect"]["dz"] == ref.effect.dz
     assert c["shapiro_pvalue"] == ref.shapiro_pvalue and c["nonzero_pairs"] == 5
+    # every success here is also an insert: the insert comparison sees the same counts
+    assert s["statistics"]["known_vs_unknown_insert"]["counts_a"] == c["counts_a"] == list(ref.counts_a)
     assert s["episodes"][0]["participant_id"] == "S01" and s["episodes"][5]["background_group"] == "unknown"
 
 
