@@ -73,14 +73,17 @@ def _foot_bin_plot(path: Path, rows: list[dict], policy: str) -> Path:
 
     fig, ax = plt.subplots(figsize=(5, 3.4), dpi=120)
     x = np.arange(len(rows))
-    rate = np.array([r["dress_success_rate"] if r["trials"] else np.nan for r in rows], float)
-    lo = np.array([r["dress_ci95"][0] if r["trials"] else np.nan for r in rows], float)
-    hi = np.array([r["dress_ci95"][1] if r["trials"] else np.nan for r in rows], float)
-    ax.bar(x, np.nan_to_num(rate), color="tab:blue", alpha=0.8)
-    ax.errorbar(x, rate, yerr=[rate - lo, hi - rate], fmt="none", color="k", capsize=3)
+    for k, what in enumerate(("dress", "insert")):
+        rate = np.array([r[f"{what}_success_rate"] if r["trials"] else np.nan for r in rows], float)
+        lo = np.array([r[f"{what}_ci95"][0] if r["trials"] else np.nan for r in rows], float)
+        hi = np.array([r[f"{what}_ci95"][1] if r["trials"] else np.nan for r in rows], float)
+        at = x + (k - 0.5) * 0.38
+        ax.bar(at, np.nan_to_num(rate), 0.38, label=what, alpha=0.85)
+        ax.errorbar(at, rate, yerr=[rate - lo, hi - rate], fmt="none", color="k", capsize=3)
     ax.set_xticks(x, [f"{r['foot_bin']}\n(n={r['trials']})" for r in rows], fontsize=7)
     ax.set_ylim(0, 1.05)
-    ax.set_ylabel("dress success (95% Wilson)")
+    ax.set_ylabel("success rate (95% Wilson)")
+    ax.legend(fontsize=7)
     ax.set_title(f"Success by foot size: {policy}")
     fig.tight_layout()
     fig.savefig(path)
