@@ -70,7 +70,7 @@ class WorkerPolicy:
             try:
                 self._expect(self._ask(P.Message("reset"), self.reset_timeout_s, "reset"), "ok")
             except (P.ProtocolError, PolicyFailure) as err:
-                self._fail(self._why(err))
+                self._stop(self._why(err))  # not raised here (a mode's enter): the run's first step raises it
 
     def step(self, obs: PolicyObservation) -> PolicyOutput:
         if self.failure is not None:
@@ -126,7 +126,10 @@ class WorkerPolicy:
         self.close()
 
     def _ask(self, msg: P.Message, timeout_s: float, what: str) -> P.Message:
-        P.write_message(self.proc.stdin.fileno(), msg)
+        try:
+            P.write_message(self.proc.stdin.fileno(), msg)
+        except P.PeerClosed:
+            raise P.PeerClosed(f"cannot send {what}: the pipe is closed") from None
         try:
             answer = P.read_message(self.proc.stdout.fileno(), timeout_s)
         except P.AnswerTimeout:
@@ -158,14 +161,18 @@ class WorkerPolicy:
                             f"{ACTION_SHAPE[0]} arm joints")
         self.observation = observation
 
-    def _fail(self, why: str):
-        """Stop the worker for good and raise the failure (the loop holds and shows it)."""
+    def _stop(self, why: str) -> str:
+        """Stop the worker for good (a late answer would be out of step); the failure, as shown."""
         if self.failure is None:
             self.failure = f"{self.label}: {why}"
             if self.proc.poll() is None:
                 self.proc.kill()
             self.proc.wait()
-        raise PolicyFailure(self.failure)
+        return self.failure
+
+    def _fail(self, why: str):
+        """Stop the worker and raise the failure (the autonomy mode holds and shows it)."""
+        raise PolicyFailure(self._stop(why))
 
     def _why(self, err: Exception) -> str:
         """The error, plus how the worker exited when it did."""
@@ -175,7 +182,7 @@ class WorkerPolicy:
                 code = self.proc.wait(0.2)  # a closed pipe: the exit status follows at once
             except subprocess.TimeoutExpired:
                 return str(err)
-        how = f"killed by signal {-code}" if code < 0 else f"exited with code {code}"
+        how = f"was killed by signal {-code}" if code < 0 else f"exited with code {code}"
         return f"the worker {how} ({err})"
 
 

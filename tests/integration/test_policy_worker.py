@@ -174,3 +174,17 @@ def test_ctrl_c_in_the_terminal_is_the_consoles_to_handle_not_the_workers(worker
     os.kill(w.pid, signal.SIGINT)  # what a Ctrl-C sends the whole foreground process group
     assert w.step(observation(np.random.default_rng(4))).q_arm_next.shape == (14,)
     assert w.proc.poll() is None
+
+
+def test_a_worker_dead_before_the_run_starts_holds_at_its_first_tick(make_loop, worker):
+    w = worker()
+    loop = make_loop(policy=w)
+    wait_for_camera(loop)
+    prompt_both(loop)
+    os.kill(w.pid, signal.SIGKILL)
+    w.proc.wait(10)
+    loop.post(I.StartAutonomous(None, ticks=300))  # the mode's enter resets the (dead) worker
+    snap = loop.step()
+    assert snap.mode == Mode.HOLD and snap.safety.fault.rule == SafetyRule.POLICY_FAILURE
+    assert f"pid {w.pid}" in snap.safety.fault.detail and "reset" in snap.safety.fault.detail, snap.safety.fault.detail
+    assert "control loop error" not in (snap.message or "")
