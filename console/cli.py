@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 from console.errors import UserError
 
-BENCHES = ("loop", "sim", "perception", "policy", "stream", "evaluate", "ros")
+BENCHES = ("loop", "sim", "perception", "policy", "stream", "evaluate", "ros", "worker")
 
 
 def float_list(text: str) -> list[float]:
@@ -163,7 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--sam2-model", help="loop: SAM2 hub id or local folder")
     b.add_argument("--depth", choices=["sim", "dam"], help="loop: the depth backend")
     b.add_argument("--dam-model", help="loop: Depth Anything hub id or local folder")
-    b.add_argument("--policy", help="loop: checkpoint to run autonomously (default: shipped)")
+    b.add_argument("--policy", help="loop: checkpoint to run autonomously (default: shipped); worker: also a lerobot:DIR")
     b.add_argument("--workers", type=int, default=2, help="evaluate: the parallel run's worker processes")
     b.add_argument("--episodes", type=int, default=4, help="evaluate: episodes per measured run")
     return p
