@@ -75,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     # --- train ------------------------------------------------------------------------------
     t = sub.add_parser("train", help="train the policy on demonstration episodes")
-    t.set_defaults(module="console.policy.train")
+    t.set_defaults(module="console.selection")
     t.add_argument("--demos", required=True)
     t.add_argument("--out", required=True)
     t.add_argument("--variant", default="full", choices=["full", "no_dam", "no_sknet", "no_hlstm", "no_sam_dam"])
@@ -83,6 +83,16 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--epochs", type=int, default=None)
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--resume", action="store_true")
+    t.add_argument("--no-augment", action="store_true", help="no mask/depth augmentation of the images")
+    t.add_argument("--candidate-every", type=int, default=None, metavar="K",
+                   help="save a candidate checkpoint every K epochs (default: the preset's; 0: none)")
+    t.add_argument("--select-by-rollouts", type=int, default=None, metavar="N",
+                   help="keep the candidate that dresses best in N closed-loop rollouts per training angle on "
+                   "validation seeds (from 10000), not the best held-out loss")
+    t.add_argument("--select-segmenter", default="builtin", choices=["builtin", "oracle"],
+                   help="the masks of the selection rollouts (default: the console's builtin segmenter)")
+    t.add_argument("--select-ticks", type=int, default=300, help="control ticks per selection rollout")
+    t.add_argument("--workers", type=int, default=1, help="worker processes for the selection rollouts")
 
     # --- evaluate ---------------------------------------------------------------------------
     e = sub.add_parser("evaluate", help="closed-loop success rates in the simulator")

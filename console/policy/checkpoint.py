@@ -20,7 +20,7 @@ FORMAT = "dressing-console-policy"
 FORMAT_VERSION = 1
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "assets" / "policy_shipped.pt"
 SHIPPED_COMMAND = ("dressing-console demos --count 12 --masks oracle --out demos && "
-                   "dressing-console train --demos demos --out console/assets/policy_shipped.pt --seed 1")
+                   "dressing-console train --demos demos --out console/assets/policy_shipped.pt --seed 1 --no-augment")
 
 
 @dataclass(frozen=True)

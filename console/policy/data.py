@@ -112,6 +112,11 @@ class PolicyDataset:
             raise UserError(f"policy data: episodes need at least 2 frames, got {t}")
 
     @property
+    def mask_sources(self) -> tuple[str, ...]:
+        """Per episode, which masks it holds (EpisodeMeta.mask_source; "unknown" when not recorded)."""
+        return tuple(c.get("mask_source") or "unknown" for c in self.conditions) or ("unknown",)
+
+    @property
     def num_episodes(self) -> int:
         return self.images.shape[0]
 
@@ -206,7 +211,8 @@ def load_demos(folder: str | Path, config) -> PolicyDataset:
             m = ep.meta
         names.append(path.name)
         conditions.append({"foot_length_cm": m.foot_length_cm, "foot_angle_deg": m.foot_angle_deg,
-                           "background": m.background, "motion_pattern": m.motion_pattern, "source": m.source})
+                           "background": m.background, "motion_pattern": m.motion_pattern, "source": m.source,
+                           "mask_source": m.mask_source})
     ds = PolicyDataset.from_sequences(config, episodes, names, conditions)
     skipped = tuple(p.name for p in (*listing.unfinished, *listing.corrupted))
     return replace(ds, skipped=skipped) if skipped else ds

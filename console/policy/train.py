@@ -1,5 +1,6 @@
 """Training: teacher forcing with truncated back-propagation through time, the paper's loss weights,
-Adam, input noise, best held-out checkpoint, resumable.
+Adam, input noise and image augmentation (console/policy/augment.py), best held-out checkpoint plus
+candidates every K epochs for closed-loop selection (console/selection.py), resumable.
 
 Memory and time on a CPU: full BPTT over 210 steps keeps every step's conv activations (about 10 MB
 per sample-step at 64 px), so batch 12 x 210 would need ~25 GB. We cut each sequence into windows of
@@ -27,6 +28,7 @@ import numpy as np
 import torch
 
 from console.errors import UserError
+from console.policy.augment import Augmentation, augment_images
 from console.policy.checkpoint import Checkpoint, atomic_torch_save, save_checkpoint
 from console.policy.config import PolicyConfig
 from console.policy.data import VECTORS, Normalizer, PolicyDataset, held_out_split, load_demos
@@ -65,18 +67,41 @@ class TrainConfig:
     threads: int = 1  # measured: on a shared 2-core machine 2 threads were 3x slower than 1
     seed: int = 0
     resume_every_s: float = 20.0  # how often <out>.resume is rewritten (and after the last epoch)
+    # Augmentation of the object images (console/policy/augment.py; inputs only, 0 = off), in network px.
+    aug_edge_px: float = 0.0  # online segmenters' edges differ from the demos' by a fraction of a pixel
+    aug_hole_prob: float = 0.0  # highlights and occluders punch holes in online masks
+    aug_hole_px: int = 2  # side of such a hole (2 px at 32 px = 8 camera px at 128)
+    aug_shift_px: int = 0  # an online mask can sit a few camera px off where the demo's would be
+    aug_depth_scale: float = 0.0  # Depth Anything's relative depth has its own scale in every frame
+    aug_depth_noise: float = 0.0  # ... and per-pixel noise where the sim's depth is exact
+    # Save a candidate checkpoint every K epochs (<out stem>.candidates/), for closed-loop selection
+    # (console/selection.py): held-out loss does not rank checkpoints by closed-loop success. 0 = none.
+    candidate_every: int = 0
 
+    @property
+    def augmentation(self) -> Augmentation:
+        return Augmentation(self.aug_edge_px, self.aug_hole_prob, self.aug_hole_px, self.aug_shift_px,
+                            self.aug_depth_scale, self.aug_depth_noise)
+
+
+# The recipe's augmentation (docs/policy.md "Recipe"): mask edges up to 1 px, a 2 px hole in one object
+# image in five, shifts of up to 1 px (4 camera px at 32 px), depth scale 5 % and noise 0.01.
+RECIPE_AUGMENTATION = {"aug_edge_px": 1.0, "aug_hole_prob": 0.2, "aug_hole_px": 2, "aug_shift_px": 1,
+                       "aug_depth_scale": 0.05, "aug_depth_noise": 0.01}
+NO_AUGMENTATION = {k: 0 for k in RECIPE_AUGMENTATION if k != "aug_hole_px"}
 
 PRESETS: dict[str, tuple[PolicyConfig, TrainConfig]] = {
-    # The paper's network and schedule (10,000 epochs; full BPTT fits a GPU, not this CPU).
-    "paper": (PolicyConfig(), TrainConfig()),
+    # The paper's network and schedule (10,000 epochs; full BPTT fits a GPU, not this CPU), our augmentation.
+    "paper": (PolicyConfig(), TrainConfig(**RECIPE_AUGMENTATION, candidate_every=500)),
     # Sized for 2 CPU cores, ~30 min, < 6 GB on 12 demos x 210 steps (measurements in the module docstring).
     # Learns the command sent each tick as the next angle (see TrainConfig.angle_target).
     "default": (PolicyConfig(image_size=32, channels=(8, 16)),
-                TrainConfig(epochs=200, batch_size=5, window=30, keypoint_warmup_epochs=20, angle_target="command")),
+                TrainConfig(epochs=200, batch_size=5, window=30, keypoint_warmup_epochs=20, angle_target="command",
+                            **RECIPE_AUGMENTATION, candidate_every=20)),
     # Seconds, for tests and smoke runs.
     "tiny": (PolicyConfig(image_size=16, keypoints=3, channels=(4, 8), hidden=16, union_hidden=8, flat_hidden=16),
-             TrainConfig(epochs=3, batch_size=2, window=10, keypoint_warmup_epochs=1, held_out=1)),
+             TrainConfig(epochs=3, batch_size=2, window=10, keypoint_warmup_epochs=1, held_out=1,
+                         **RECIPE_AUGMENTATION)),
 }
 
 
@@ -89,6 +114,7 @@ class TrainResult:
     wall_s: float
     peak_rss_mb: float  # this process's peak resident memory so far
     history: list = field(default_factory=list)  # per epoch: {"epoch", "train": {...}, "held_out": {...}}
+    candidates: tuple[Path, ...] = ()  # every candidate checkpoint in <out stem>.candidates/, by epoch
 
 
 def keypoint_warmup(epoch: float, decay_end: int) -> float:
@@ -146,13 +172,16 @@ def window_bounds(steps: int, window: int, offset: int) -> list[tuple[int, int]]
     return list(zip(cuts[:-1], cuts[1:], strict=True))
 
 
-def noisy(data: dict, cfg: TrainConfig, gen: torch.Generator) -> dict:
-    """Noise on the network's inputs (images and vectors); anything else (targets) passes through."""
+def noisy(data: dict, cfg: TrainConfig, gen: torch.Generator, images: str = "masked_depth") -> dict:
+    """Augmentation and noise on the network's inputs (images and vectors); anything else (targets)
+    passes through. ``images``: "masked_depth", "mask" (no depth noise) or "rgb" (no augmentation)."""
     out = dict(data)
+    if images != "rgb":
+        out["images"] = augment_images(data["images"], cfg.augmentation, gen, masked_depth=images == "masked_depth")
     for name in ("images", *VECTORS):
         std = cfg.image_noise if name == "images" else cfg.vector_noise
         if std > 0:
-            out[name] = data[name] + std * torch.randn(data[name].shape, generator=gen)
+            out[name] = out[name] + std * torch.randn(data[name].shape, generator=gen)
     return out
 
 
@@ -170,6 +199,23 @@ def evaluate(model: PolicyModel, data: dict, cfg: TrainConfig) -> dict:
 
 def resume_path(out: Path) -> Path:
     return out.with_name(out.name + ".resume")
+
+
+def candidates_dir(out: Path) -> Path:
+    """Where the candidate checkpoints of the run writing ``out`` go: ``<out stem>.candidates/``."""
+    out = Path(out)
+    return out.with_name(out.stem + ".candidates")
+
+
+def list_candidates(out: Path) -> list[Path]:
+    """The candidate checkpoints of ``out``'s run, in epoch order."""
+    folder = candidates_dir(out)
+    return sorted(folder.glob("epoch_*.pt")) if folder.is_dir() else []
+
+
+def image_kind(config: PolicyConfig) -> str:
+    """What the object images hold, for the augmentation: masked depth, binary masks or RGB."""
+    return {"no_sam_dam": "rgb", "no_dam": "mask"}.get(config.variant, "masked_depth")
 
 
 def peak_rss_mb() -> float:
@@ -220,6 +266,16 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
     summary = dataset.summary()
     summary.update(train_episodes=[dataset.names[i] for i in train_idx] if dataset.names else train_idx,
                    held_out_episodes=[dataset.names[i] for i in held_idx] if dataset.names else held_idx)
+    if not resume:
+        for stale in list_candidates(out):  # an earlier run's candidates must not be selected from
+            stale.unlink()
+    kind = image_kind(config)
+
+    def checkpoint_at(epoch: int, loss: float, held: dict | None) -> Checkpoint:
+        return Checkpoint(config, norm, model.state_dict(), summary, {
+            "preset": preset, "train_config": asdict(tc), "epoch": epoch, "epochs": tc.epochs,
+            "held_out_loss": loss, "held_out_terms": held, "parameters": count_parameters(model),
+            "augmentation": asdict(tc.augmentation) | {"images": kind}})
 
     t_start = last_resume_save = time.perf_counter()
     n, steps = len(train_idx), dataset.num_steps
@@ -233,7 +289,7 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
         for b0 in range(0, n, tc.batch_size):
             idx = order[b0 : b0 + tc.batch_size]
             clean = {k: v[idx] for k, v in train_data.items()}
-            inputs = noisy(clean, tc, gen)
+            inputs = noisy(clean, tc, gen, kind)
             state = None
             for t0, t1 in window_bounds(steps, tc.window, int(rng.integers(1, max(tc.window, 1) + 1))):
                 loss, terms, state = window_loss(model, inputs, clean, t0, t1, state, tc.weights, kp_scale)
@@ -253,9 +309,9 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
         history.append({"epoch": epoch + 1, "train": train_terms, "held_out": held})
         if score < best_loss:
             best_loss, best_epoch = score, epoch + 1
-            save_checkpoint(out, Checkpoint(config, norm, model.state_dict(), summary, {
-                "preset": preset, "train_config": asdict(tc), "epoch": epoch + 1, "epochs": tc.epochs,
-                "held_out_loss": best_loss, "held_out_terms": held, "parameters": count_parameters(model)}))
+            save_checkpoint(out, checkpoint_at(epoch + 1, best_loss, held))
+        if tc.candidate_every > 0 and ((epoch + 1) % tc.candidate_every == 0 or epoch + 1 == tc.epochs):
+            save_checkpoint(candidates_dir(out) / f"epoch_{epoch + 1:05d}.pt", checkpoint_at(epoch + 1, score, held))
         if epoch + 1 == tc.epochs or time.perf_counter() - last_resume_save >= tc.resume_every_s:
             last_resume_save = time.perf_counter()
             atomic_torch_save({"identity": identity, "model": model.state_dict(), "optimizer": opt.state_dict(),
@@ -269,13 +325,14 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
     if bar is not None:
         bar.close()
     return TrainResult(out, best_epoch, best_loss, tc.epochs - start, time.perf_counter() - t_start,
-                       peak_rss_mb(), history)
+                       peak_rss_mb(), history, tuple(list_candidates(out)))
 
 
 def _resume_identity(identity: dict) -> dict:
     """What must match to resume: all but the epoch count (a run may be extended) and machine settings."""
-    tc = {k: v for k, v in identity["train_config"].items() if k not in ("epochs", "threads", "resume_every_s")}
-    return {**identity, "train_config": tc}
+    machine = ("epochs", "threads", "resume_every_s", "candidate_every")
+    given = {**asdict(TrainConfig()), **identity["train_config"]}  # keys added since: their defaults
+    return {**identity, "train_config": {k: v for k, v in given.items() if k not in machine}}
 
 
 def _progress(start: int, total: int, enabled: bool):
@@ -286,8 +343,9 @@ def _progress(start: int, total: int, enabled: bool):
     return tqdm(total=total, initial=start, unit="epoch", file=sys.stderr, dynamic_ncols=True)
 
 
-def preset_configs(preset: str, variant: str = "full", epochs: int | None = None,
-                   seed: int = 0) -> tuple[PolicyConfig, TrainConfig]:
+def preset_configs(preset: str, variant: str = "full", epochs: int | None = None, seed: int = 0,
+                   augment: bool = True, candidate_every: int | None = None) -> tuple[PolicyConfig, TrainConfig]:
+    """A preset's configs with the command line's overrides (``augment=False``: no image augmentation)."""
     if preset not in PRESETS:
         raise UserError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     cfg, tc = PRESETS[preset]
@@ -296,19 +354,36 @@ def preset_configs(preset: str, variant: str = "full", epochs: int | None = None
         if epochs < 1:
             raise UserError(f"--epochs must be at least 1, got {epochs}")
         tc = replace(tc, epochs=epochs)
+    if candidate_every is not None:
+        if candidate_every < 0:
+            raise UserError(f"--candidate-every must be 0 (none) or more epochs, got {candidate_every}")
+        tc = replace(tc, candidate_every=candidate_every)
+    if not augment:
+        tc = replace(tc, **NO_AUGMENTATION)
     return cfg, replace(tc, seed=seed)
 
 
 def run_cli(args) -> int:
-    """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]``."""
-    cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed)
+    train_from_args(args)
+    return 0
+
+
+def train_from_args(args) -> TrainResult:
+    """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]
+    [--no-augment] [--candidate-every K]`` (closed-loop selection is added above, in console/selection.py)."""
+    cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
+                             args.candidate_every)
     dataset = load_demos(args.demos, cfg)
-    print(f"training {args.preset}/{cfg.variant} on {dataset.num_episodes} episodes x {dataset.num_steps} steps, "
-          f"{tc.epochs} epochs, window {tc.window or dataset.num_steps}, batch {tc.batch_size}", file=sys.stderr)
+    aug = tc.augmentation
+    print(f"training {args.preset}/{cfg.variant} on {dataset.num_episodes} episodes x {dataset.num_steps} steps "
+          f"({', '.join(sorted(set(dataset.mask_sources)))} masks), {tc.epochs} epochs, window "
+          f"{tc.window or dataset.num_steps}, batch {tc.batch_size}, augmentation "
+          f"{'off' if aug.off else asdict(aug)}", file=sys.stderr)
     if dataset.skipped:
         print(f"skipped {len(dataset.skipped)} unfinished or corrupted episode(s): {', '.join(dataset.skipped)}",
               file=sys.stderr)
     res = train(cfg, dataset, args.out, tc, resume=args.resume, preset=args.preset)
     print(f"best held-out loss {res.best_loss:.5f} at epoch {res.best_epoch}; {res.wall_s / 60:.1f} min, "
-          f"peak RSS {res.peak_rss_mb:.0f} MB; checkpoint {res.checkpoint}")
-    return 0
+          f"peak RSS {res.peak_rss_mb:.0f} MB; checkpoint {res.checkpoint}"
+          + (f"; {len(res.candidates)} candidates in {candidates_dir(res.checkpoint)}" if res.candidates else ""))
+    return res
