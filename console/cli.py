@@ -175,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--dam-model", help="loop: Depth Anything hub id or local folder")
     b.add_argument("--policy", help="loop: checkpoint to run autonomously (default: shipped); worker: also a lerobot:DIR")
     b.add_argument("--workers", type=int, default=2, help="evaluate: the parallel run's worker processes")
-    b.add_argument("--episodes", type=int, default=4, help="evaluate: episodes per measured run")
+    b.add_argument("--episodes", type=int, default=8, help="evaluate: episodes per measured run")
     return p
 
 
