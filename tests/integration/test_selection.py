@@ -69,6 +69,23 @@ def test_selection_rolls_out_every_candidate_and_keeps_the_one_the_rule_picks(de
     source = load_checkpoint(candidates_dir(out) / record["chosen"]).state_dict
     assert all(torch.equal(source[k], v) for k, v in chosen.state_dict.items())
     assert f"| {record['chosen']} |" in table and "**yes**" in table
+    # the rollouts' builtin segmenter clicks each object once it is in view (the sock enters after tick 0);
+    # the expert moves the arms here so that the sock surely comes into view
+    from console.evaluate import EpisodeRunner, EvaluationSetup
+    from console.sim.evaluate import observe
+    from console.sim.expert import ScriptedExpert
+
+    runner = EpisodeRunner(EvaluationSetup(str(out), "builtin", 20))
+    spec = validation_specs(1)[0]
+    step = runner.world.reset(spec.condition, spec.seed)
+    runner.controller.reset(spec.condition, spec.seed)
+    expert = ScriptedExpert(runner.model, spec.condition, spec.seed)
+    clicked = []
+    for _ in range(20):
+        runner.controller.act(observe(runner.world, step, 128))
+        clicked.append(runner.controller.pipeline.prompts.missing())
+        step = runner.world.step(expert.act(step))
+    assert clicked[0] == ("sock",) and clicked[-1] == ()
 
 
 @pytest.mark.parametrize("flags,words", [
