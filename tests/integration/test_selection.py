@@ -64,6 +64,7 @@ def test_selection_rolls_out_every_candidate_and_keeps_the_one_the_rule_picks(de
     assert record["chosen"] == choose(rows).path
     assert sorted(rows, key=rank_key)[-1].path == record["chosen"]
     chosen = load_checkpoint(out)
+    assert {c["mask_source"] for c in chosen.data_summary["conditions"]} == {"builtin"}  # what it trained on
     assert chosen.train_summary["selection"]["chosen"] == record["chosen"]
     assert chosen.train_summary["epoch"] == record["chosen_epoch"]
     source = load_checkpoint(candidates_dir(out) / record["chosen"]).state_dict
