@@ -27,6 +27,7 @@ from console.robot.ik import DualArmIK
 from console.robot.state import THUMB_TIP_FRAMES
 from console.sim.joints import DT
 from console.sim.scene import FootModel, SceneCondition
+from console.sim.sock import PAPER_SOCK
 from console.sim.variation import TrialVariation, draw_variation
 
 # segment durations in ticks (before timing noise and the speed knob)
@@ -34,6 +35,7 @@ GATHER_TICKS, APPROACH_TICKS, STRETCH_TICKS, TOE_HEEL_TICKS, HEEL_ANKLE_TICKS = 
 APPROACH_START_M, APPROACH_END_M = -0.15, -0.05  # arc length of the opening centre (beyond the toe)
 STRETCH_OVER_REQUIRED = 1.12  # the expert's opening width over the largest required width
 MIN_STRETCH_OVER_REQUIRED = 1.05  # a tight sock (a wide foot) is stretched less, never below this margin
+WORKING_FOOT_CM = 24.0  # the smallest foot of the sock's size (paper: 24-26 cm)
 FINAL_OVERSHOOT_M = 0.006  # the slide aims this far past the end of the sock path
 FEEDBACK_GAIN = 0.3  # of the measured thumb-tip error added to the aim each tick, from the stretch on
 FEEDBACK_MAX_M = 0.02  # the most the aim moves off the plan
@@ -106,7 +108,7 @@ class ScriptedExpert:
         self.condition = condition
         self.variation = draw_variation(condition, seed) if variation is None else variation
         self.foot = FootModel.of(condition, self.variation)
-        self.rest_width = self.foot.rest_width * self.variation.grip_rest_width_scale
+        self.rest_width = PAPER_SOCK.rest_width * self.variation.grip_rest_width_scale
         self.full_width = self._full_width()
         # the nominal reference foot: the pre-pose is the same whatever the trial drew
         self.reference_foot = FootModel.of(replace(condition, foot_breadth_ratio=None, foot_height_scale=None,
@@ -132,14 +134,13 @@ class ScriptedExpert:
         self._correction = np.zeros((2, 3))  # what the aim adds to the plan
 
     def _full_width(self) -> float:
-        """The stretched opening's width: the usual margin over the widest girth, less where that would
-        strain this sock harder than the nominal foot's does (a wide foot, little fabric between the
-        thumbs). The tension, so the thumbs' forces, then stays near the paper's 19-22 N."""
-        f = self.foot
-        usual = STRETCH_OVER_REQUIRED * f.max_required_width
-        nominal = FootModel(f.length, f.angle_rad)
-        nominal_strain = STRETCH_OVER_REQUIRED * nominal.max_required_width / nominal.rest_width - 1.0
-        return min(usual, max(self.rest_width * (1.0 + nominal_strain), MIN_STRETCH_OVER_REQUIRED * f.max_required_width))
+        """The stretched opening's width: the usual margin over this foot's widest girth, but no wider
+        than the sock's working width (the usual margin over the smallest foot of its size) as long as
+        a 5 % margin remains. The one sock then pulls about equally on the thumbs on 24-26 cm feet (the
+        paper's 19-22 N); a smaller foot needs, and gets, a narrower opening."""
+        need = self.foot.max_required_width
+        working = STRETCH_OVER_REQUIRED * FootModel(WORKING_FOOT_CM / 100.0, self.foot.angle_rad).max_required_width
+        return max(min(STRETCH_OVER_REQUIRED * need, working), MIN_STRETCH_OVER_REQUIRED * need)
 
     @property
     def finish_tick(self) -> int:

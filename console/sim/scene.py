@@ -4,7 +4,8 @@ Frames: the world is the robot's (floor under the base, x forward, y left, z up)
 has its origin at the heel contact on the footrest, x along the foot toward the toes, z up from the
 sole, y = z cross x (the robot's right). The toes point at the robot and are raised by the foot angle,
 a rotation about the lateral axis through the heel contact. Foot proportions come from ANSUR II ratios
-(notes/sim.md section 3); everything scales with the foot length L.
+(notes/sim.md section 3); everything scales with the foot length L. The sock does not: one sock
+(sock.py, the paper's) dresses every foot, and the foot only sets the girths it must pass.
 """
 
 from __future__ import annotations
@@ -34,6 +35,20 @@ HEEL_BREADTH_RATIO = 0.269  # heel breadth / foot length, ANSUR II mean
 FOOT_BREADTH_RATIO_RANGE = (0.33, 0.43)  # accepted per participant: ANSUR II mean +-3 SD (SD assumed 0.017)
 FOOT_HEIGHT_SCALE_RANGE = (0.8, 1.2)  # accepted factor on the foot's dorsal heights (assumed: arch/instep spread)
 SHIN_TILT_DEG = 15.0  # the shin leans back from the foot's z axis (ankle a little plantar-flexed)
+# ---- girths the sock passes over (mm = a + b * L_mm, ANSUR II fits, notes/sim.md section 3)
+BALL_GIRTH_MM = (45.8, 0.754)  # ANSUR II
+HEEL_ANKLE_GIRTH_MM = (30.0, 1.150)  # ANSUR II; the diagonal round the heel, the largest the opening passes
+ANKLE_GIRTH_MM = (82.6, 0.541)  # ANSUR II
+BALL_X_PER_L = 0.74  # ball of the foot from the heel, ANSUR II ball-of-foot length / foot length
+INSTEP_X_PER_L = 0.55  # assumed: where the instep girth (about the ball's) is reached
+INSTEP_PER_BALL_GIRTH = 1.02  # assumed: instep girth over ball girth (not in ANSUR II's foot set)
+TOE_PER_BALL_GIRTH = 0.6  # the toes' section at the path's toe point: the note's 0.25 L toe width and an
+#                          assumed 0.08 L toe height, as an ellipse's perimeter, over the ball girth's
+HEEL_ZONE_M = 0.03  # assumed: the opening passes the heel-ankle girth while its rim rounds the heel
+# ---- how an opening held by two thumbs passes a girth (the geometry of any thumb-held opening)
+OPENING_PERIMETER_PER_WIDTH = 2.55  # the opening is an ellipse w/2 x 0.3 w (as world.sock_shapes draws it):
+#                                     perimeter 2.55 w (Ramanujan)
+SLIDE_STRETCH = 0.15  # the prototype's allowance: the foot pushes the sliding rim out 15 % past what the thumbs hold
 
 SOCK_RGB = (0.15, 0.25, 0.75)
 SKIN_TONES: dict[str, tuple[float, float, float]] = {
@@ -170,6 +185,9 @@ class FootModel:
     breadth: float = field(init=False)
     heel_breadth: float = field(init=False)
     girth_scale: float = field(init=False)  # the cross-sections' girth over the nominal foot's
+    ball_girth: float = field(init=False)  # m, the sections' girths (ANSUR II fits for L, times girth_scale)
+    heel_ankle_girth: float = field(init=False)
+    ankle_girth: float = field(init=False)  # the leg's, not scaled with the foot's breadth
     ankle_radius: float = field(init=False)
     calf_radius: float = field(init=False)
     path: np.ndarray = field(init=False)  # (3, 3) toe tip, heel, shin end in the foot frame
@@ -188,6 +206,9 @@ class FootModel:
         put("breadth", self.breadth_ratio * L)
         put("heel_breadth", HEEL_BREADTH_RATIO * L * widen)
         put("girth_scale", 0.5 * (widen + h))  # an ellipse's girth grows about with the mean of its axes
+        put("ball_girth", (BALL_GIRTH_MM[0] + BALL_GIRTH_MM[1] * mm) / 1000.0 * self.girth_scale)
+        put("heel_ankle_girth", (HEEL_ANKLE_GIRTH_MM[0] + HEEL_ANKLE_GIRTH_MM[1] * mm) / 1000.0 * self.girth_scale)
+        put("ankle_girth", (ANKLE_GIRTH_MM[0] + ANKLE_GIRTH_MM[1] * mm) / 1000.0)
         put("ankle_radius", (82.6 + 0.541 * mm) / 1000.0 / (2 * math.pi))
         put("calf_radius", (168.7 + 0.826 * mm) / 1000.0 / (2 * math.pi))
         tilt = math.radians(SHIN_TILT_DEG)
@@ -260,27 +281,35 @@ class FootModel:
                 best_s, best_d = s, dist
         return best_s, p_foot - self.path_point(best_s)
 
-    def required_width(self, s: float) -> float:
-        """Opening width (m) the sock needs at arc length s: the girth profile (scaled by this foot's
-        girth over the nominal one's) less 15 % fabric stretch."""
-        L = self.length
-        if abs(s - self.s_heel) <= 0.04:
-            profile = 1.1  # the heel-ankle girth is the largest
-        elif s < self.s_heel:
-            x = self.path_point(max(s, 0.0))[0]
-            profile = 0.75 + 0.25 * float(np.clip(1.0 - abs(x / L - 0.55) / 0.45, 0.0, 1.0))
-        else:
-            profile = 0.95
-        return 2.0 * 0.19 * L * profile * 0.85 * self.girth_scale
+    def girth(self, s: float) -> float:
+        """Girth (m) of the foot's cross-section the sock's rim passes at arc length s: the toes'
+        section growing to the ball girth, the instep, the heel-ankle girth within HEEL_ZONE_M of the
+        heel, then the ankle. The foot's sections grow with its breadth and height (girth_scale)."""
+        if abs(s - self.s_heel) <= HEEL_ZONE_M:
+            return self.heel_ankle_girth
+        if s > self.s_heel:
+            return self.ankle_girth
+        x = float(self.path_point(max(s, 0.0))[0]) / self.length
+        toe_x = float(self.path[0][0]) / self.length
+        ball, instep = self.ball_girth, INSTEP_PER_BALL_GIRTH * self.ball_girth
+        if x >= BALL_X_PER_L:
+            u = (toe_x - x) / (toe_x - BALL_X_PER_L)
+            return TOE_PER_BALL_GIRTH * ball + (1.0 - TOE_PER_BALL_GIRTH) * ball * float(np.clip(u, 0.0, 1.0))
+        u = (BALL_X_PER_L - x) / (BALL_X_PER_L - INSTEP_X_PER_L)
+        return ball + (instep - ball) * float(np.clip(u, 0.0, 1.0))
 
     @property
-    def rest_width(self) -> float:
-        """Width (m) of the unstretched opening."""
-        return 1.3 * 0.14 * self.length
+    def max_girth(self) -> float:
+        return max(self.heel_ankle_girth, INSTEP_PER_BALL_GIRTH * self.ball_girth, self.ankle_girth)
+
+    def required_width(self, s: float) -> float:
+        """Thumb distance (m) an opening needs to pass the section at arc length s: the girth over the
+        held opening's perimeter per width, less the slide's stretch. The foot sets it, not the sock."""
+        return self.girth(s) / (OPENING_PERIMETER_PER_WIDTH * (1.0 + SLIDE_STRETCH))
 
     @property
     def max_required_width(self) -> float:
-        return 2.0 * 0.19 * self.length * 1.1 * 0.85 * self.girth_scale
+        return self.max_girth / (OPENING_PERIMETER_PER_WIDTH * (1.0 + SLIDE_STRETCH))
 
     # ------------------------------------------------------------------ pose and shapes
     def T_world_foot(self, deflection_rad: float = 0.0) -> np.ndarray:

@@ -11,7 +11,6 @@ included. Rendering is separate and optional.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,13 +23,14 @@ from console.sim.shapes import Shape, frame_from_axis
 from console.sim.sock import (
     ARM_COLLISION_M,
     FORCE_LIMIT_N,
+    MAX_ANKLE_DEFLECTION_RAD,
+    PAPER_SOCK,
     TORQUE_LIMIT_FRACTION,
     SockModel,
     SockState,
 )
 from console.sim.variation import NOMINAL, TrialVariation, draw_variation, expose
 
-MAX_ANKLE_DEFLECTION_RAD = math.radians(6.0)
 ANKLE_LAG = 0.5  # fraction of the way to the static deflection per tick
 COLLISION_LINKS = ("arm/link_4", "arm/link_5", "arm/link_6", "arm/link_7", "hand/base_link")
 
@@ -93,8 +93,8 @@ class DressingWorld:
             self.seed = int(seed)
         v = self.variation = draw_variation(self.condition, self.seed) if variation is None else variation
         self.foot = FootModel.of(self.condition, v)
-        self.sock_model = SockModel(self.foot, v.grip_offset_m, v.grip_rest_width_scale)
         self.ankle_stiffness = v.ankle_stiffness(self.condition)
+        self.sock_model = SockModel(self.foot, v.grip_offset_m, v.grip_rest_width_scale, self.ankle_stiffness)
         self.rng = np.random.default_rng(self.seed)
         if q0 is None:
             q = self.model.pose("dressing_home")
@@ -243,7 +243,7 @@ def sock_shapes(foot: FootModel, T_world_foot: np.ndarray, thumbs: np.ndarray, s
     lateral = (thumbs[0] - thumbs[1]) / w
     c = thumbs.mean(axis=0) + lateral * variation.grip_offset_m
     if not sock.held:  # still hanging loosely from the hands: draw it at its rest size
-        w = min(w, foot.rest_width * variation.grip_rest_width_scale)
+        w = min(w, PAPER_SOCK.rest_width * variation.grip_rest_width_scale)
     tangent = T_world_foot[:3, :3] @ foot.path_tangent(max(sock.progress, 0.0))
     tangent = tangent - (tangent @ lateral) * lateral
     tangent /= np.linalg.norm(tangent) + 1e-12

@@ -51,22 +51,27 @@ def test_the_gather_ends_at_one_pre_pose_and_the_approach_bends_toward_each_foot
     assert np.abs(a[-1] - b[-1]).max() > 0.2  # by the end of the approach the arms follow each foot
 
 
-@pytest.mark.parametrize(("knob", "bad", "mild", "failure"), [
-    ("stretch", 0.6, 0.92, "toe_snag"),
-    ("narrow_after_toe", 0.85, 0.97, "snag_stall"),
-    ("lift_early_m", 0.06, 0.02, "heel_catch"),
-    ("lateral_m", 0.035, 0.015, "misaligned_approach"),
-    ("tilt_deg", 30.0, 8.0, "misaligned_approach"),
-    ("squeeze_m", 0.05, 0.01, "arm_collision"),
-    ("stretch", 1.28, 1.1, "excessive_force"),
-    ("stretch", 1.35, 1.28, "sock_dropped"),
+SOCK_SIZE = SceneCondition(foot_length_cm=25.0, foot_angle_deg=40.0)  # a foot the paper's sock is made for
+
+
+@pytest.mark.parametrize(("knob", "bad", "mild", "failure", "cond"), [
+    ("stretch", 0.6, 0.92, "toe_snag", COND),
+    ("narrow_after_toe", 0.65, 0.97, "snag_stall", COND),  # narrower than the instep: caught on the sole
+    ("narrow_after_toe", 0.85, 0.97, "heel_catch", COND),  # wide enough for the sole, not for the heel
+    ("lift_early_m", 0.06, 0.02, "heel_catch", COND),
+    ("lateral_m", 0.035, 0.015, "misaligned_approach", COND),
+    ("tilt_deg", 30.0, 8.0, "misaligned_approach", COND),
+    ("squeeze_m", 0.05, 0.01, "arm_collision", COND),
+    # overstretching needs a foot the sock fits: on a 19 cm foot the 24-26 cm sock has room to spare
+    ("stretch", 1.25, 1.1, "excessive_force", SOCK_SIZE),
+    ("stretch", 1.35, 1.25, "sock_dropped", SOCK_SIZE),
 ])
-def test_each_perturbation_triggers_its_failure(robot_model, world, knob, bad, mild, failure):
-    r_bad = episode(robot_model, world, ExpertKnobs(**{knob: bad}))
+def test_each_perturbation_triggers_its_failure(robot_model, world, knob, bad, mild, failure, cond):
+    r_bad = episode(robot_model, world, ExpertKnobs(**{knob: bad}), cond)
     assert r_bad.failure == failure and not r_bad.dress_success
-    r_mild = episode(robot_model, world, ExpertKnobs(**{knob: mild}))
+    r_mild = episode(robot_model, world, ExpertKnobs(**{knob: mild}), cond)
     assert r_mild.failure != failure
-    if failure != "sock_dropped":  # 1.28 is past the force limit, only not past the drop width
+    if failure != "sock_dropped":  # 1.25 is past the force limit, only not past the drop width
         assert r_mild.dress_success
 
 
