@@ -96,5 +96,7 @@ def test_the_expert_dresses_the_same_larger_feet(robot_model, world):
 
 def test_the_replayed_demo_still_dresses_the_19_cm_foot(robot_model, world, demo_targets):
     replay = DemoReplay(demo_targets)
-    results = [run_spec(world, replay, EpisodeSpec(DEMO, seed)).judge for seed in (1, 2, 3, 4)]
-    assert sum(r.dress_success for r in results) >= 3, [r.failure for r in results]
+    results = [run_spec(world, replay, EpisodeSpec(DEMO, seed)).judge for seed in range(1, 7)]
+    assert sum(r.dress_success for r in results) >= 4, [r.failure for r in results]
+    # what it misses there is a foot placed off its line (the trial's placement), never the sock
+    assert {r.failure for r in results} <= {None, "misaligned_approach"}, [r.failure for r in results]
