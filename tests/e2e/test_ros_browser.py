@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from console.robot.ros.profile import PROFILE_DIR
-from tests.e2e.conftest import browser, open_page, wait_for  # noqa: F401 - fixtures for this module
+from tests.e2e.conftest import wait_for
+from tests.ros.conftest import dds_env, ros_console, ros_peer, tiny_dam  # noqa: F401 - the ROS fixtures
 
 pytestmark = pytest.mark.e2e
 
@@ -15,6 +16,7 @@ ARM = [f"{side}_arm/joint_{i}" for side in ("left", "right") for i in range(1, 8
 
 
 def test_browser_jog_moves_the_robot_and_stop_holds(ros_peer, ros_console, open_page, tmp_path):  # noqa: F811
+    """Here, not in tests/ros/: one Chromium per session (a second sync Playwright refuses to start)."""
     # A software-rendered page on 2 cores starves the peer and the console's websocket thread for longer
     # than 3 ticks at times: this test is about the jog and the stop, staleness has its own (kill) test.
     profile = tmp_path / "tolerant.toml"
