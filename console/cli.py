@@ -130,7 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     # --- import-bag -------------------------------------------------------------------------
     ib = sub.add_parser("import-bag", help="ROS 1 .bag / rosbag2 (sqlite3, MCAP) recordings as demo episodes")
-    ib.set_defaults(module="console.perception.imported")
+    ib.set_defaults(module="console.import_bag")
     ib.add_argument("bags", nargs="+", metavar="BAG", help="a .bag file, a rosbag2 folder or an .mcap file")
     ib.add_argument("--profile", required=True, help="robot profile: 'torobo' or a TOML file (topics per signal)")
     ib.add_argument("--out", required=True, help="episode folder, e.g. sessions/demos")

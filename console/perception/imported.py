@@ -19,8 +19,8 @@ by its episode's name (``take_01_02``)::
     sock = [[52, 40, 1]]
     foot = [[90, 55, 1]]
 
-``import-bag`` is here, not in ``data/``, because it may segment: the import itself is
-``console.data.rosbag``.
+``dressing-console import-bag`` (console/import_bag.py) imports with ``console.data.rosbag`` and may
+then segment with this module.
 """
 
 from __future__ import annotations
@@ -28,7 +28,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import sys
 import time
 import tomllib
 from collections.abc import Callable
@@ -39,7 +38,7 @@ import numpy as np
 
 from console.data.episodes import EpisodeWriter, open_episode, partial_path
 from console.errors import UserError
-from console.perception.depth import Depth, make_depth, relative_inverse_depth
+from console.perception.depth import Depth, make_depth
 from console.perception.prompts import PromptSet
 from console.perception.segmenter import Segmenter, make_segmenter
 from console.robot.state import OBJECTS
@@ -214,38 +213,3 @@ def recording_backends(segmenter: str = "builtin", depth: str | None = None, *, 
     if depth == "sim":
         raise UserError("the sim depth backend renders the simulator's depth; a recording needs camera or dam")
     return seg, make_depth(depth, **({"model": dam_model} if depth == "dam" and dam_model else {}))
-
-
-# -- import-bag -------------------------------------------------------------------------------------
-def run_cli(args) -> int:
-    """``dressing-console import-bag BAG... --profile torobo|FILE --out DIR [--prompts FILE] [--marker TOPIC]``."""
-    from console.data.rosbag import describe, import_bag, plan_imports
-    from console.robot.ros.profile import load_profile
-
-    profile = load_profile(args.profile)
-    out = Path(args.out)
-    plans = plan_imports([Path(b) for b in args.bags], profile, out, marker=args.marker)
-    prompts = None
-    if args.prompts:
-        file = load_prompt_file(args.prompts)
-        prompts = [file.for_bag(p.bag, p.image_size, p.episode) for p in plans]  # every bag's clicks checked first
-        needs_depth = [p.bag.name for p in plans if not any(s.role == "depth" for s in p.streams)]
-        if needs_depth and args.depth in (None, CAMERA_DEPTH):
-            raise UserError(f"{needs_depth[0]} has no camera depth topic: segment with --depth dam")
-        segmenter, depth = recording_backends(args.segmenter, args.depth, sam2_model=args.sam2_model,
-                                              dam_model=args.dam_model)
-    for i, plan in enumerate(plans):
-        result = import_bag(plan, profile, depth_signal=relative_inverse_depth)
-        print(f"import-bag {i + 1}/{len(plans)}: {describe(result)}", flush=True)
-        if prompts is not None:
-            try:
-                seg = segment_episode(result.episode, prompts[i], segmenter, depth)
-            except UserError as err:
-                raise UserError(f"{err} ({result.episode} is imported, unsegmented)") from None
-            seen = ", ".join(f"{obj} in {100 * v:.0f}%" for obj, v in seg.visible.items())
-            print(f"import-bag {i + 1}/{len(plans)}: segmented {seg.path.name} with {seg.segmenter} "
-                  f"(depth {seg.depth}): {seen} of {seg.frames} frames", flush=True)
-    if prompts is None:
-        print(f"import-bag: {len(plans)} episode(s) in {out} are unsegmented; segment them in the console "
-              f"(Record > Segment a recording) before training", file=sys.stderr)
-    return 0

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[2] / "console"
 RANK = {"ui": 6, "config": 5.5, "control": 5, "baselines": 4, "policy": 4, "perception": 4, "data": 3, "trials": 3, "sim": 2,
         "robot": 1}  # config.py: the typed defaults, built from the control layer's configs
 # Wiring (picks backends, crosses every layer) and helpers every layer may use.
-WIRING = {"app", "cli", "evaluate", "demos", "selection", "__main__"}
+WIRING = {"app", "cli", "evaluate", "demos", "selection", "import_bag", "__main__"}
 SHARED = {"errors", "threads", "assets"}
 SIM_USERS = {"app", "cli", "evaluate", "demos", "selection"}  # and ui/scene.py, the sim's own Scene panel
 
