@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import socket
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -225,6 +226,8 @@ def _ray_session(address: str | None, workers: int):
         raise UserError(RAY_HINT) from None
     started = not ray.is_initialized()
     if started:
+        if address != "local":
+            _check_reachable(address)
         try:
             if address == "local":
                 ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
@@ -237,6 +240,17 @@ def _ray_session(address: str | None, workers: int):
     finally:
         if started:
             ray.shutdown()
+
+
+def _check_reachable(address: str) -> None:
+    """A HOST:PORT (or ray://HOST:PORT) that nothing answers on is one line, not Ray's minutes of retries."""
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        return  # "auto" and the like: Ray finds the cluster itself
+    try:
+        socket.create_connection((host, int(port)), timeout=5).close()
+    except OSError as err:
+        raise UserError(f"--ray {address}: nothing answers at {host}:{port} ({err.strerror or err})") from None
 
 
 def _run_on_ray(ray, setup: EvaluationSetup, specs: Sequence, tick: Callable[[object], None]) -> list:

@@ -136,6 +136,7 @@ def test_cohort_paper_reports_participants_and_statistics(tmp_path):
     (("--workers", "0"), ("--workers", "at least 1")),
     (("--cohort", "nope"), ("nope",)),
     (("--trials", "0"), ("--trials",)),
+    (("--trials", "1", "--ray", "127.0.0.1:1"), ("--ray", "nothing answers")),
 ])
 def test_bad_flags_are_one_line_errors(args, words):
     one_line_error(evaluate(*args), *words)
