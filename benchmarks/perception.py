@@ -22,8 +22,9 @@ import numpy as np
 WIDTHS = (128, 256)
 
 
-def sim_episode(background: str, width: int, seed: int = 0, ticks: int = 210, model=None) -> list:
-    """(rgb, object_ids, depth_m) frames of one scripted-expert episode in the simulator (default condition)."""
+def sim_episode(background: str, width: int, seed: int = 0, ticks: int = 210, model=None, variation=None) -> list:
+    """(rgb, object_ids, depth_m) frames of one scripted-expert episode in the simulator (default condition;
+    trial ``seed``'s variation unless ``variation`` is given, e.g. ``NOMINAL``)."""
     from console.robot.model import RobotModel
     from console.sim.expert import ScriptedExpert
     from console.sim.scene import SceneCondition
@@ -32,6 +33,8 @@ def sim_episode(background: str, width: int, seed: int = 0, ticks: int = 210, mo
     model = model or RobotModel.load()
     condition = SceneCondition(background=background)
     world = DressingWorld(model, condition, seed=seed)
+    if variation is not None:
+        world.reset(condition, seed, variation=variation)
     expert = ScriptedExpert(model, condition, seed)
     frames = []
     for _ in range(ticks):

@@ -52,6 +52,7 @@ class BuiltinConfig:
     still_tolerance: float = 12.0  # summed RGB change under which a pixel keeps its previous label
     memory_frames: int = 40  # frames the last well-seen extent of an occluded object is kept
     min_probability: float = 0.5
+    compare_sigma_px: float = 0.6  # blur before the per-pixel stillness/background tests: sensor noise
     min_area_px: float = 3.0  # a mask smaller than this (px at 128 px width) is noise: dropped
     reacquire_px: float = 6.0  # smallest region (px at 128 px width) that re-finds a lost object
 
@@ -112,6 +113,12 @@ class BuiltinSegmenter(Segmenter):
         f[..., 1] = np.clip(np.where(inv > 0, x[..., 1] * inv, 1 / 3) * 382.5, 0, 255)
         f[..., 2] = total * (1.0 / 3.0)
         return f
+
+    def _comparable(self, rgb: np.ndarray) -> np.ndarray:
+        """(H, W, 3) int16 colours for the per-pixel change tests, smoothed so that a camera's sensor
+        noise (a few levels per pixel and frame) does not read as change."""
+        sigma = self.config.compare_sigma_px
+        return (cv2.GaussianBlur(rgb, (0, 0), sigma) if sigma > 0 else rgb).astype(np.int16)
 
     def _quantise(self, rgb: np.ndarray) -> np.ndarray:
         f = self.features(rgb)
@@ -322,7 +329,7 @@ class BuiltinSegmenter(Segmenter):
         rgb = np.ascontiguousarray(frame_rgb)
         idx = self._quantise(rgb)
         c = self.config
-        rgbf = rgb.astype(np.int16)
+        rgbf = self._comparable(rgb)
         # Pixels whose colour did not change keep their label; changed pixels are classified again.
         still = np.abs(rgbf - self._prev_rgb).sum(axis=2) < c.still_tolerance
         like_bg = self._bg_valid & (np.abs(rgbf - self._bg_rgb).sum(axis=2) < c.bg_tolerance)
@@ -394,7 +401,7 @@ class BuiltinSegmenter(Segmenter):
         outside = ~self._dilate(label >= 0, 2)
         if learn:
             self._bg_hist = (1 - c.bg_learn_rate) * self._bg_hist + c.bg_learn_rate * self._density(idx, outside)
-        rgbi = rgb.astype(np.int16)
+        rgbi = self._comparable(rgb)
         if self._bg_rgb is None:
             self._bg_rgb = rgbi.copy()
             self._bg_valid = outside.copy()

@@ -10,6 +10,7 @@ from console.perception.evaluation import auto_prompt, evaluate_episode
 from console.perception.oracle import oracle_masks
 from console.perception.pipeline import PerceptionPipeline
 from console.robot.state import Phase, SceneTruth
+from console.sim.variation import NOMINAL
 
 
 @pytest.fixture(scope="module")
@@ -19,8 +20,8 @@ def model():
     return RobotModel.load()
 
 
-def builtin_iou(model, background):
-    frames = sim_episode(background, 128, model=model)
+def builtin_iou(model, background, variation=None):
+    frames = sim_episode(background, 128, model=model, variation=variation)
     result = evaluate_episode(BuiltinSegmenter(), [(rgb, ids) for rgb, ids, _ in frames])
     for rows in result.prompts.to_json().values():  # at most 2 positive + 1 negative clicks per object
         assert sum(r[2] for r in rows) <= 2 and sum(1 - r[2] for r in rows) <= 1
@@ -30,14 +31,16 @@ def builtin_iou(model, background):
 
 
 def test_builtin_follows_the_oracle_on_the_known_background(model):
+    """A varied trial: the camera's exposure and sensor noise, the foot placed a little elsewhere."""
     result = builtin_iou(model, "known")
     assert result.mean >= 0.90, result.per_object
 
 
 def test_builtin_follows_the_oracle_on_unknown_backgrounds(model):
     """Sock-coloured stripes (unknown_3) and skin-coloured noise (unknown_4) touch the objects: the two
-    hardest kinds; ``bench perception`` reports all six."""
-    means = {name: builtin_iou(model, name).mean for name in ("unknown_3", "unknown_4")}
+    hardest kinds; ``bench perception`` reports all six. The nominal trial, so that only the background
+    differs from what the threshold was set on (the known-background test covers a varied trial)."""
+    means = {name: builtin_iou(model, name, NOMINAL).mean for name in ("unknown_3", "unknown_4")}
     assert np.mean(list(means.values())) >= 0.85, means
     assert min(means.values()) >= 0.75, means  # tracking is not lost for good on either
 
