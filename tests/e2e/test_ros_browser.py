@@ -1,5 +1,5 @@
-"""In a real browser, on the ROS backend (rosbridge peer): holding a jog button moves the robot's joints,
-STOP holds on the next tick. The other transport gets the same intents posted (test_ros_console.py)."""
+"""In a real browser, on the ROS backend (a rosbridge peer, a DDS peer): holding a jog button moves the
+robot's joints, STOP holds on the next tick."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ pytestmark = pytest.mark.e2e
 ARM = [f"{side}_arm/joint_{i}" for side in ("left", "right") for i in range(1, 8)]
 
 
-def test_browser_jog_moves_the_robot_and_stop_holds(ros_peer, ros_console, open_page, tmp_path):  # noqa: F811
+@pytest.mark.parametrize("transport", ["rosbridge", "dds"])
+def test_browser_jog_moves_the_robot_and_stop_holds(transport, ros_peer, ros_console, open_page, tmp_path):  # noqa: F811
     """Here, not in tests/ros/: one Chromium per session (a second sync Playwright refuses to start)."""
     # A software-rendered page on 2 cores starves the peer and the console's websocket thread for longer
     # than 3 ticks at times: this test is about the jog and the stop, staleness has its own (kill) test.
@@ -23,7 +24,7 @@ def test_browser_jog_moves_the_robot_and_stop_holds(ros_peer, ros_console, open_
     profile.write_text((PROFILE_DIR / "torobo.toml").read_text()
                        .replace("joint_state_stale_ticks = 3", "joint_state_stale_ticks = 40")
                        .replace("camera_stale_ticks = 20", "camera_stale_ticks = 80"))
-    peer = ros_peer("rosbridge", profile=profile)
+    peer = ros_peer(transport, profile=profile)
     app = ros_console(peer, robot_profile=str(profile))
     page = open_page(app)
     start = np.array([peer.status()["q"][n] for n in ARM])
