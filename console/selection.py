@@ -24,7 +24,6 @@ import os
 import sys
 import tempfile
 import time
-from collections import Counter
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -48,7 +47,7 @@ class CandidateResult:
     trials: int
     dressed: int
     inserted: int
-    failures: dict = field(default_factory=dict)  # failure mode -> count ("none" when none fired)
+    failures: dict = field(default_factory=dict)  # failure mode -> count (as evaluate counts them)
     by_angle: dict = field(default_factory=dict)  # "30" -> [dressed, inserted, trials]
 
     @property
@@ -82,8 +81,9 @@ def validation_specs(trials: int) -> list:
 def rollout_candidate(path: Path, trials: int, segmenter: str, ticks: int, workers: int,
                       show_progress: bool = True) -> CandidateResult:
     """Run one candidate on the validation specs and summarise its results."""
-    from console.evaluate import EvaluationSetup, run_specs
+    from console.evaluate import EvaluationSetup, record_of, run_specs
     from console.policy.checkpoint import load_checkpoint
+    from console.trials.evaluation import failure_modes
 
     summary = load_checkpoint(path).train_summary
     setup = EvaluationSetup(str(Path(path).resolve()), segmenter, ticks)
@@ -97,7 +97,7 @@ def rollout_candidate(path: Path, trials: int, segmenter: str, ticks: int, worke
     return CandidateResult(str(path), int(summary.get("epoch", 0)), float(summary.get("held_out_loss", float("inf"))),
                            len(results), sum(bool(r.judge.dress_success) for r in results),
                            sum(bool(r.judge.insert_success) for r in results),
-                           dict(sorted(Counter(r.judge.failure or "none" for r in results).items())), by_angle)
+                           failure_modes([record_of(r) for r in results]), by_angle)
 
 
 def selection_paths(out: Path) -> tuple[Path, Path]:

@@ -19,8 +19,9 @@ from console.policy.data import Normalizer
 FORMAT = "dressing-console-policy"
 FORMAT_VERSION = 1
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "assets" / "policy_shipped.pt"
-SHIPPED_COMMAND = ("dressing-console demos --count 12 --masks oracle --out demos && "
-                   "dressing-console train --demos demos --out console/assets/policy_shipped.pt --seed 1 --no-augment")
+SHIPPED_COMMAND = ("dressing-console demos --count 12 --out demos && "
+                   "dressing-console train --demos demos --out console/assets/policy_shipped.pt --seed 1 "
+                   "--candidate-every 40 --select-by-rollouts 1 --workers 2")
 
 
 @dataclass(frozen=True)
