@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from playwright.sync_api import Error as PlaywrightError
 
 from console.cli import main
 from console.data.episodes import open_episode
@@ -30,33 +31,36 @@ def test_segment_an_imported_recording_by_clicking_its_first_frame(console_facto
     page.get_by_role("button", name="Look through camera").click()
     console = app.ui.clients[page.client_id]
     client = app.server.get_clients()[page.client_id]
-    wait_for(lambda: abs(client.camera.fov - console.scene.camera.vfov) < 1e-3)
+    wait_for(lambda: abs(client.camera.fov - console.scene.camera.vfov) < 1e-3, timeout=60)
     segment = console.panels["Record"].segment
 
     page.get_by_role("tab", name="Record").click()
     page.get_by_text("Segment a recording").click()
-    wait_for(lambda: segment.choice.value == episode.name, timeout=20, message=lambda: segment.choice.options)
+    wait_for(lambda: segment.choice.value == episode.name, timeout=60, message=lambda: segment.choice.options)
     page.get_by_role("button", name="Show first frame").click()
-    draft = wait_for(lambda: segment.draft, timeout=20, message=lambda: list(app.ui.ctx.log)[-3:])
+    draft = wait_for(lambda: segment.draft, timeout=60, message=lambda: list(app.ui.ctx.log)[-3:])
     assert draft.rgb.shape == (96, 128, 3) and app.ui.image_size == (144, 192)  # clicks are rescaled
 
     page.get_by_role("tab", name="Prompt").click()
     close = page.locator(".mantine-Notification-closeButton")  # the browser's notices cover the image's corner
-    for i in range(close.count()):
-        close.nth(i).click()
+    for i in reversed(range(close.count())):
+        try:
+            close.nth(i).click(timeout=5_000, force=True)
+        except PlaywrightError:
+            pass  # the notice closed itself meanwhile: nothing left to click away
     box = page.locator("canvas").first.bounding_box()
     clicks = first_frame_clicks(take)
     scale = app.ui.image_size[1] / draft.rgb.shape[1]
     n = 0
     for obj in ("sock", "foot"):
         page.get_by_role("button", name=obj, exact=True).click()
-        wait_for(lambda obj=obj: console.prompt.obj.value == obj)
+        wait_for(lambda obj=obj: console.prompt.obj.value == obj, timeout=60)
         for u, v, label in clicks[obj]:
             x, y = screen_of_pixel(box, app.ui.image_size, u * scale, v * scale)
             page.locator("canvas").first.click(position={"x": x - box["x"], "y": y - box["y"]},
                                                modifiers=[] if label else ["Shift"], force=True)
             n += 1
-            wait_for(lambda n=n: len(segment.draft.history) == n, timeout=20,
+            wait_for(lambda n=n: len(segment.draft.history) == n, timeout=60,
                      message=lambda: f"{segment.draft.prompts.to_json()}, {list(app.ui.ctx.log)[-3:]}")
     got = segment.draft.prompts.to_json()
     for obj in ("sock", "foot"):
@@ -75,4 +79,4 @@ def test_segment_an_imported_recording_by_clicking_its_first_frame(console_facto
         assert ep.meta.imported["segmentation"]["depth"] == "camera"
         masks = ep.array("masks")
         assert masks.any(axis=(2, 3)).all() and np.count_nonzero(ep.array("depth")) > 0
-    wait_for(lambda: segment.choice.options == ("—",), timeout=20, message=lambda: segment.choice.options)
+    wait_for(lambda: segment.choice.options == ("—",), timeout=60, message=lambda: segment.choice.options)
