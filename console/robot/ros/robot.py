@@ -173,6 +173,8 @@ class RosRobot(Robot):
         with self._lock:
             self._image_msg = msg
             self._image_count += 1
+        if self._camera_active:  # decoded here, on the transport's thread: never on the tick
+            self._decode_latest()
 
     def _on_info(self, msg: CameraInfo) -> None:
         with self._lock:
@@ -181,7 +183,7 @@ class RosRobot(Robot):
     # ---- the control thread ----------------------------------------------------------------------
 
     def _decode_latest(self) -> None:
-        """Decode the newest image once (on the tick that first needs it), at the console's camera size."""
+        """Decode the newest image once, at the console's camera size (on arrival, while the camera is used)."""
         import cv2
 
         with self._lock:
@@ -208,8 +210,6 @@ class RosRobot(Robot):
         self._ticks_js = 0 if js != self._seen_js else self._ticks_js + 1
         self._ticks_image = 0 if img != self._seen_image else self._ticks_image + 1
         self._seen_js, self._seen_image = js, img
-        if self._camera_active:
-            self._decode_latest()
         fault = self._fault()
         if fault is None and self.fault is not None and js == self._js_at_fault:
             fault = self.fault  # cleared only by a joint state that arrived after the fault began
