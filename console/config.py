@@ -17,8 +17,8 @@ import tomllib
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 
-from console.control.loop import LoopConfig
 from console.control.safety import SafetyConfig
+from console.control.settings import LoopConfig
 from console.errors import UserError
 
 

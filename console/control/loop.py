@@ -3,11 +3,8 @@
 ``step()`` is one tick: read the robot -> serve stops, drain intents -> take the latest perception
 -> the mode's target -> safety check -> command (or hold) -> record -> publish a Snapshot. UI threads
 only ``post`` intents and read snapshots; perception runs in its own worker and never makes a tick
-wait, so a slow browser or a slow network can never stall control.
-
-Stop and e-stop are served the moment they are posted: the waiting loop thread wakes, holds the
-robot and goes back to its schedule; if a tick is running, its command step sees the pending stop
-and holds instead of moving. Modes live in ``modes/``, intent handlers in ``handlers.py``.
+wait. Stops are served the moment they are posted (inbox.py). Modes live in ``modes/``, intent
+handlers in ``handlers.py``, the loop's settings in ``settings.py``.
 """
 
 from __future__ import annotations
@@ -17,13 +14,13 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
 from console.control import intents as I
 from console.control.camera_feed import CameraFeed
 from console.control.handlers import HANDLERS, serve_stop, start_refusal
+from console.control.inbox import IntentInbox
 from console.control.intents import Posted
 from console.control.modes import Autonomy, ControlMode, Hold, Homing, TickInput
 from console.control.outcome import EndReason, RunEnd, SafetyRule, Trip, Tripped
@@ -32,8 +29,8 @@ from console.control.recorder import Recorder, RecordingResult
 from console.control.recording import RecordingSession
 from console.control.roles import Roles
 from console.control.safety import SafetySupervisor
+from console.control.settings import LoopConfig
 from console.control.snapshot import Mode, Snapshot, SnapshotBus, TickRecord
-from console.control.stops import StopInbox
 from console.control.timer import LoopTimer
 from console.errors import UserError
 from console.perception.prompts import PromptSet
@@ -42,15 +39,6 @@ from console.policy.runner import Policy
 from console.robot.model import RobotModel
 from console.robot.state import Phase, RobotState
 from console.robot.teleop import TeleopMapper
-
-
-@dataclass(frozen=True)
-class LoopConfig:
-    rate_hz: float = 20.0
-    jog_timeout_s: float = 0.15  # deadman: a jog not renewed within this stops moving (3 ticks)
-    home_speed_fraction: float = 0.3  # of the velocity rating, for ramped moves to poses
-    home_tolerance_rad: float = 0.01
-    tick_log_size: int = 4000
 
 
 class ControlLoop:
@@ -71,8 +59,8 @@ class ControlLoop:
         self.finished_recordings: queue.SimpleQueue[RecordingResult] = queue.SimpleQueue()
         self.recording = RecordingSession(recorder, list(model.joint_names), model.arm_indices, image_size)
         self.home = model.pose("dressing_home")
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
-        self.stops = StopInbox()
+        self.inbox = IntentInbox(clock)
+        self.stops = self.inbox.stops
         self._halt = threading.Event()
         self._thread: threading.Thread | None = None
         self.tick = 0
@@ -105,10 +93,7 @@ class ControlLoop:
         """Queue an intent. Actuation from anyone but the controller is rejected here."""
         if not isinstance(intent, I.ANYONE) and not self.roles.is_controller(intent.client_id):
             return Posted(False, "you are observing: request control first")
-        if isinstance(intent, I.IMMEDIATE):
-            self.stops.put(self.clock(), intent)
-        else:
-            self._queue.put((self.clock(), intent))
+        self.inbox.put(intent)
         return Posted(True)
 
     def start(self) -> None:
@@ -191,13 +176,7 @@ class ControlLoop:
             serve_stop(self, intent, t_posted)
 
     def _drain(self, state: RobotState) -> None:
-        while True:
-            try:
-                t_posted, intent = self._queue.get_nowait()
-            except queue.Empty:
-                return
-            if isinstance(intent, I.MOTION) and t_posted <= self.stops.last_t:
-                continue  # asked for before the stop: a stop cancels what was queued, not just what runs
+        for intent in self.inbox.drain():
             try:
                 HANDLERS[type(intent)](self, intent, state)
             except UserError as err:
@@ -213,7 +192,7 @@ class ControlLoop:
         if mode.finished is not None:
             self.hold(mode.finished, RunEnd(EndReason.COMPLETED))
             if isinstance(mode, Homing) and mode.then is not None:
-                self._queue.put((self.clock(), mode.then))  # the start that waited for this move
+                self.inbox.put(mode.then)  # the start that waited for this move
         return target
 
     def _send(self, state: RobotState, target: np.ndarray | None) -> bool:

@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 
 from console.control import intents as I
-from console.control.loop import ControlLoop, LoopConfig
+from console.control.loop import ControlLoop
 from console.control.recorder import Recorder
 from console.control.roles import Roles
 from console.control.safety import SafetyConfig, SafetySupervisor
+from console.control.settings import LoopConfig
 from console.control.snapshot import Mode
 from console.perception.depth import make_depth
 from console.perception.oracle import OracleSegmenter

@@ -1,14 +1,17 @@
-"""Stops and e-stops: posted from any thread, served by the control thread the moment they arrive.
+"""What the control thread is asked to do, posted from any thread: ``IntentInbox``.
 
-A stop never waits for the next tick. ``StopInbox.sleep_until`` is how the control thread waits for
-its deadline: it wakes on every posted stop and serves it at once, then goes back to sleep. A tick in
-progress asks ``pending()`` before it commands, and holds instead of moving.
+Stops and e-stops go to the ``StopInbox`` and are served the moment they arrive: a stop never waits
+for the next tick. ``StopInbox.sleep_until`` is how the control thread waits for its deadline: it wakes
+on every posted stop and serves it at once, then goes back to sleep. A tick in progress asks
+``pending()`` before it commands, and holds instead of moving. Every other intent waits in a queue for
+the next tick's drain; motion asked for before a stop was served is dropped there.
 """
 
 from __future__ import annotations
 
+import queue
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 from console.control import intents as I
 
@@ -53,3 +56,28 @@ class StopInbox:
             if self._wake.wait(remaining):
                 self._wake.clear()
                 serve()
+
+
+class IntentInbox:
+    """Stops to the ``StopInbox``, everything else to the tick's queue, each stamped with when it was posted."""
+
+    def __init__(self, clock: Callable[[], float]):
+        self.clock = clock
+        self.stops = StopInbox()
+        self._queue: queue.SimpleQueue[tuple[float, I.Intent]] = queue.SimpleQueue()
+
+    def put(self, intent: I.Intent) -> None:
+        if isinstance(intent, I.IMMEDIATE):
+            self.stops.put(self.clock(), intent)
+        else:
+            self._queue.put((self.clock(), intent))
+
+    def drain(self) -> Iterator[I.Intent]:
+        """The queued intents, oldest first; a stop cancels the motion queued before it, not just what runs."""
+        while True:
+            try:
+                t_posted, intent = self._queue.get_nowait()
+            except queue.Empty:
+                return
+            if not (isinstance(intent, I.MOTION) and t_posted <= self.stops.last_t):
+                yield intent
