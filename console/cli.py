@@ -84,6 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--resume", action="store_true")
     t.add_argument("--no-augment", action="store_true", help="no mask/depth augmentation of the images")
+    t.add_argument("--angle-output", default=None, choices=["absolute", "delta"],
+                   help="what the angle head predicts: the next angles, or the step from the measured angle "
+                   "(default: the preset's)")
     t.add_argument("--candidate-every", type=int, default=None, metavar="K",
                    help="save a candidate checkpoint every K epochs (default: the preset's; 0: none)")
     t.add_argument("--select-by-rollouts", type=int, default=None, metavar="N",
@@ -100,9 +103,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--policy", required=True, help="'expert', 'shipped' or a checkpoint file")
     e.add_argument("--trials", type=int, default=None,
                    help="trials (seeds) per condition (default 2), or per background group with --cohort (default 5)")
-    e.add_argument("--foot-lengths", type=float_list, default=[19.0])
-    e.add_argument("--angles", type=float_list, default=[30.0, 40.0, 50.0])
-    e.add_argument("--backgrounds", type=str_list, default=["known"])
+    e.add_argument("--foot-lengths", type=float_list, default=None, help="cm (default 19)")
+    e.add_argument("--angles", type=float_list, default=None, help="deg (default 30,40,50)")
+    e.add_argument("--backgrounds", type=str_list, default=None, help="(default known)")
     e.add_argument("--cohort", default=None, help="a simulated cohort ('paper': 10 participants, known and "
                    "unknown backgrounds) instead of the grid of --foot-lengths/--angles/--backgrounds")
     e.add_argument("--segmenter", default="oracle", choices=["builtin", "oracle"])

@@ -292,13 +292,19 @@ def episode_specs(args) -> list:
 
     if args.trials is not None and args.trials < 1:
         raise UserError(f"--trials must be at least 1, got {args.trials}")
+    grid = {"--foot-lengths": args.foot_lengths, "--angles": args.angles, "--backgrounds": args.backgrounds}
     if args.cohort:
         from console.sim.cohort import make_cohort
+
+        given = [flag for flag, value in grid.items() if value is not None]
+        if given:
+            raise UserError(f"--cohort sets each trial's foot, angle and background: leave out {', '.join(given)}")
 
         cohort = make_cohort(args.cohort)
         trials = cohort.trials(per_background=args.trials or 5, seed=args.seed)
         return [EpisodeSpec(t.condition, t.seed, t.participant_id, t.background_group) for t in trials]
-    conditions = conditions_grid(args.foot_lengths, args.angles, args.backgrounds)
+    conditions = conditions_grid(args.foot_lengths or [19.0], args.angles or [30.0, 40.0, 50.0],
+                                 args.backgrounds or ["known"])
     if not conditions:
         raise UserError("no conditions: give at least one foot length, angle and background")
     return specs_grid(conditions, args.trials or 2, args.seed)

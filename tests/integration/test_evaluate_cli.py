@@ -135,6 +135,7 @@ def test_cohort_paper_reports_participants_and_statistics(tmp_path):
 @pytest.mark.parametrize("args, words", [
     (("--workers", "0"), ("--workers", "at least 1")),
     (("--cohort", "nope"), ("nope",)),
+    (("--cohort", "paper", "--angles", "30"), ("--cohort", "--angles")),
     (("--trials", "0"), ("--trials",)),
     (("--trials", "1", "--ray", "127.0.0.1:1"), ("--ray", "nothing answers")),
 ])
