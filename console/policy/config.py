@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass, fields
 CROP = 3  # pixels lost per side by the encoders' three 3x3 valid convolutions
 
 VARIANTS = ("full", "no_dam", "no_sknet", "no_hlstm", "no_sam_dam")
+ANGLE_OUTPUTS = ("absolute", "delta")
 
 
 @dataclass(frozen=True)
@@ -35,10 +36,15 @@ class PolicyConfig:
     temperature: float = 1e-4
     heatmap_sigma2: float = 0.1
     blur_sigma_px: float = 0.0  # Gaussian blur of masked depth at camera resolution before resizing
+    # What the angle head predicts: "absolute" (the paper: the next angles) or "delta" (the next target
+    # minus the current measured angle, normalised on its own range; docs/policy.md "Why the arms stalled").
+    angle_output: str = "absolute"
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
             raise ValueError(f"unknown variant {self.variant!r}; choose one of {', '.join(VARIANTS)}")
+        if self.angle_output not in ANGLE_OUTPUTS:
+            raise ValueError(f"unknown angle output {self.angle_output!r}; choose one of {', '.join(ANGLE_OUTPUTS)}")
         if self.image_size < 2 * CROP + 2:
             raise ValueError(f"image_size {self.image_size} is too small (needs > {2 * CROP + 1})")
 

@@ -131,23 +131,36 @@ class PolicyDataset:
                              pick(self.names), pick(self.lengths), pick(self.conditions),
                              command=None if self.command is None else self.command[idx])
 
-    def normalized(self, norm: Normalizer, angle_target: str = "measured") -> dict[str, np.ndarray]:
+    def normalized(self, norm: Normalizer, angle_target: str = "measured", delta: bool = False) -> dict[str, np.ndarray]:
         """Network inputs/targets: images plus the vectors mapped to [0, 1] by ``norm``.
 
         ``angle_target="command"`` adds ``angle_target``: at step t + 1 the target sent at t. A
         compliant joint (joint 7) lags its target, so a policy that learned the next *measured* angle
-        and sends it as the target lags twice; learning the command avoids that.
+        and sends it as the target lags twice; learning the command avoids that. ``delta`` makes the
+        angle target that next angle minus the measured angle at t, normalised as ``angle_delta``.
         """
         out = {"images": self.images}
         out.update({n: norm.normalize(n, getattr(self, n)) for n in VECTORS})
-        if angle_target == "command":
-            if self.command is None:
-                raise UserError("these episodes carry no commands; train with the measured angle as target")
-            target = np.concatenate([self.angle[:, :1], self.command[:, :-1]], 1)
+        target = self.next_angle_target(angle_target)
+        if delta:
+            out["angle_target"] = norm.normalize("angle_delta", self.angle_delta(target))
+        elif angle_target == "command":
             out["angle_target"] = norm.normalize("angle", target)
-        elif angle_target != "measured":
-            raise UserError(f"unknown angle target {angle_target!r}; choose measured or command")
         return out
+
+    def next_angle_target(self, angle_target: str) -> np.ndarray:
+        """(N, T, J) rad: at index t + 1 the angle the policy should reach after step t (index 0: the first angle)."""
+        if angle_target == "measured":
+            return self.angle
+        if angle_target != "command":
+            raise UserError(f"unknown angle target {angle_target!r}; choose measured or command")
+        if self.command is None:
+            raise UserError("these episodes carry no commands; train with the measured angle as target")
+        return np.concatenate([self.angle[:, :1], self.command[:, :-1]], 1)
+
+    def angle_delta(self, target: np.ndarray) -> np.ndarray:
+        """(N, T, J) rad: at index t + 1 ``target[t + 1]`` minus the measured angle at t (index 0: zero)."""
+        return np.concatenate([np.zeros_like(self.angle[:, :1]), target[:, 1:] - self.angle[:, :-1]], 1)
 
     def summary(self) -> dict:
         """What the checkpoint records about its training data."""

@@ -124,9 +124,12 @@ class PolicyRunner:
                                                       ("angle", "torque", "tactile")))
             out = self.model.step(x, self._state, decode_images=False)
         self._state = out.state
-        pred = {n: getattr(out, n)[0].numpy() for n in ("angle", "torque", "tactile")}
-        self._prev = {n: np.clip(v, 0.0, 1.0) for n, v in pred.items()}
-        q_next = self.norm.denormalize("angle", self._prev["angle"])
+        pred = {n: np.clip(getattr(out, n)[0].numpy(), 0.0, 1.0) for n in ("angle", "torque", "tactile")}
+        if cfg.angle_output == "delta":  # the head gives the step from the measured angle
+            q_next = np.asarray(obs.q_arm, np.float32) + self.norm.denormalize("angle_delta", pred["angle"])
+            pred["angle"] = np.clip(self.norm.normalize("angle", q_next), 0.0, 1.0)
+        self._prev = pred
+        q_next = self.norm.denormalize("angle", pred["angle"])
         r = self.blend_ratio(self._tick)
         if r > 0:
             q_next = ((1.0 - r) * q_next + r * np.asarray(obs.q_arm, np.float32)).astype(np.float32)

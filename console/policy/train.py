@@ -236,9 +236,13 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
     torch.manual_seed(tc.seed)
     train_idx, held_idx = held_out_split(dataset, tc.held_out, tc.seed)
     train_set = dataset.subset(train_idx)
-    norm = Normalizer.fit({n: getattr(train_set, n) for n in VECTORS})
-    train_data = to_tensors(train_set.normalized(norm, tc.angle_target))
-    held_data = to_tensors(dataset.subset(held_idx).normalized(norm, tc.angle_target)) if held_idx else None
+    delta = config.angle_output == "delta"
+    fit = {n: getattr(train_set, n) for n in VECTORS}
+    if delta:
+        fit["angle_delta"] = train_set.angle_delta(train_set.next_angle_target(tc.angle_target))
+    norm = Normalizer.fit(fit)
+    train_data = to_tensors(train_set.normalized(norm, tc.angle_target, delta))
+    held_data = to_tensors(dataset.subset(held_idx).normalized(norm, tc.angle_target, delta)) if held_idx else None
     model = PolicyModel(config)
     opt = torch.optim.Adam(model.parameters(), lr=tc.lr, eps=tc.eps)
     rng = np.random.default_rng(tc.seed)
@@ -344,12 +348,13 @@ def _progress(start: int, total: int, enabled: bool):
 
 
 def preset_configs(preset: str, variant: str = "full", epochs: int | None = None, seed: int = 0,
-                   augment: bool = True, candidate_every: int | None = None) -> tuple[PolicyConfig, TrainConfig]:
+                   augment: bool = True, candidate_every: int | None = None,
+                   angle_output: str | None = None) -> tuple[PolicyConfig, TrainConfig]:
     """A preset's configs with the command line's overrides (``augment=False``: no image augmentation)."""
     if preset not in PRESETS:
         raise UserError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     cfg, tc = PRESETS[preset]
-    cfg = replace(cfg, variant=variant)
+    cfg = replace(cfg, variant=variant, angle_output=angle_output or cfg.angle_output)
     if epochs is not None:
         if epochs < 1:
             raise UserError(f"--epochs must be at least 1, got {epochs}")
@@ -372,10 +377,10 @@ def train_from_args(args) -> TrainResult:
     """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]
     [--no-augment] [--candidate-every K]`` (closed-loop selection is added above, in console/selection.py)."""
     cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
-                             args.candidate_every)
+                             args.candidate_every, args.angle_output)
     dataset = load_demos(args.demos, cfg)
     aug = tc.augmentation
-    print(f"training {args.preset}/{cfg.variant} on {dataset.num_episodes} episodes x {dataset.num_steps} steps "
+    print(f"training {args.preset}/{cfg.variant} ({cfg.angle_output} angles) on {dataset.num_episodes} episodes x {dataset.num_steps} steps "
           f"({', '.join(sorted(set(dataset.mask_sources)))} masks), {tc.epochs} epochs, window "
           f"{tc.window or dataset.num_steps}, batch {tc.batch_size}, augmentation "
           f"{'off' if aug.off else asdict(aug)}", file=sys.stderr)

@@ -81,3 +81,23 @@ def test_output_stays_in_the_training_range_and_mixing_uses_the_last_prediction(
     a = [plain.step(o).q_arm_next for o in obs[:3]]
     b = [mixed.step(o).q_arm_next for o in obs[:3]]
     assert np.allclose(a[0], b[0]) and not np.allclose(a[2], b[2])
+
+
+def test_a_delta_policy_steps_from_the_measured_angle(setup):
+    eps, ds, norm, _ = setup
+    from dataclasses import replace
+
+    cfg = replace(CFG, angle_output="delta")
+    delta = ds.angle_delta(ds.angle)
+    norm = Normalizer.fit({n: getattr(ds, n) for n in VECTORS} | {"angle_delta": delta})
+    ck = Checkpoint(cfg, norm, PolicyModel(cfg).state_dict())
+    data = to_tensors(ds.subset([0]).normalized(norm, delta=True))
+    with torch.no_grad():
+        pred, _, _ = ck.build_model().forward_window(data, 0, T - 1, None)
+    step = norm.denormalize("angle_delta", np.clip(pred["angle"][0].numpy(), 0, 1))
+    runner = PolicyRunner(ck, RunnerConfig(warmup=False))
+    obs = observations(eps[0])
+    outs = [runner.step(o) for o in obs[:-1]]
+    lo, hi = norm.low["angle"], norm.high["angle"]  # the target stays inside the training range
+    expected = np.clip(np.stack([o.q_arm for o in obs[:-1]]) + step, lo, hi)
+    assert np.allclose(np.stack([o.q_arm_next for o in outs]), expected, atol=1e-4)

@@ -161,3 +161,30 @@ def test_resume_refuses_a_missing_or_different_run(tmp_path):
     train(CFG, ds, tmp_path / "c.pt", replace(TC, epochs=1), progress=False)
     with pytest.raises(UserError, match="config"):
         train(replace(CFG, keypoints=2), ds, tmp_path / "c.pt", TC, resume=True, progress=False)
+
+
+def test_a_delta_angle_target_is_the_next_command_minus_the_angle_it_was_sent_from():
+    eps = synthetic_episodes(2, 6, 24, 32, seed=2)
+    for ep in eps:
+        ep["command"] = ep["q"] + 0.02
+    ds = PolicyDataset.from_sequences(CFG, eps)
+    delta = ds.angle_delta(ds.next_angle_target("command"))
+    norm = Normalizer.fit({n: getattr(ds, n) for n in VECTORS} | {"angle_delta": delta})
+    data = ds.normalized(norm, "command", delta=True)
+    want = ds.command[:, :-1] - ds.angle[:, :-1]  # step t's target, relative to what was measured at t
+    assert np.allclose(norm.denormalize("angle_delta", data["angle_target"][:, 1:]), want, atol=1e-5)
+    assert np.allclose(delta[:, 0], 0.0)
+    assert np.all((data["angle_target"] >= -1e-6) & (data["angle_target"] <= 1 + 1e-6))
+
+
+def test_training_a_delta_policy_records_its_output_kind_and_its_delta_range(tmp_path):
+    eps = synthetic_episodes(3, 8, 24, 32, seed=3)
+    for ep in eps:
+        ep["command"] = ep["q"] + 0.01
+    cfg = replace(CFG, angle_output="delta")
+    res = train(cfg, PolicyDataset.from_sequences(cfg, eps), tmp_path / "d.pt",
+                replace(PRESETS["tiny"][1], epochs=1, angle_target="command"), progress=False)
+    ck = load_checkpoint(res.checkpoint)
+    assert ck.config.angle_output == "delta" and "angle_delta" in ck.normalizer.low
+    with pytest.raises(ValueError, match="unknown angle output"):
+        replace(CFG, angle_output="velocity")
