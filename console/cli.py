@@ -84,9 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--resume", action="store_true")
     t.add_argument("--no-augment", action="store_true", help="no mask/depth augmentation of the images")
-    t.add_argument("--angle-output", default=None, choices=["absolute", "delta"],
-                   help="what the angle head predicts: the next angles, or the step from the measured angle "
-                   "(default: the preset's)")
+    t.add_argument("--angle-output", default=None, choices=["absolute", "delta", "hybrid"],
+                   help="what the angle head predicts: the next angles, the step from the measured angle, or "
+                   "both (default: the preset's)")
     t.add_argument("--candidate-every", type=int, default=None, metavar="K",
                    help="save a candidate checkpoint every K epochs (default: the preset's; 0: none)")
     t.add_argument("--select-by-rollouts", type=int, default=None, metavar="N",

@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, fields
 CROP = 3  # pixels lost per side by the encoders' three 3x3 valid convolutions
 
 VARIANTS = ("full", "no_dam", "no_sknet", "no_hlstm", "no_sam_dam")
-ANGLE_OUTPUTS = ("absolute", "delta")
+ANGLE_OUTPUTS = ("absolute", "delta", "hybrid")
 
 
 @dataclass(frozen=True)
@@ -36,9 +36,11 @@ class PolicyConfig:
     temperature: float = 1e-4
     heatmap_sigma2: float = 0.1
     blur_sigma_px: float = 0.0  # Gaussian blur of masked depth at camera resolution before resizing
-    # What the angle head predicts: "absolute" (the paper: the next angles) or "delta" (the next target
-    # minus the current measured angle, normalised on its own range; docs/policy.md "Why the arms stalled").
+    # What the angle head predicts (docs/policy.md "Why the arms crept"): "absolute" (the paper: the next
+    # angles), "delta" (the next target minus the measured angle, normalised on its own range) or "hybrid"
+    # (both; the target is the delta step pulled toward the absolute prediction by ``angle_anchor``).
     angle_output: str = "absolute"
+    angle_anchor: float = 0.2
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
@@ -56,6 +58,11 @@ class PolicyConfig:
     @property
     def image_channels(self) -> int:
         return 3 if self.variant == "no_sam_dam" else 1
+
+    @property
+    def angle_out_dim(self) -> int:
+        """Width of the angle head: the absolute and the delta prediction side by side for ``hybrid``."""
+        return 2 * self.joint_dim if self.angle_output == "hybrid" else self.joint_dim
 
     @property
     def map_size(self) -> int:

@@ -131,21 +131,24 @@ class PolicyDataset:
                              pick(self.names), pick(self.lengths), pick(self.conditions),
                              command=None if self.command is None else self.command[idx])
 
-    def normalized(self, norm: Normalizer, angle_target: str = "measured", delta: bool = False) -> dict[str, np.ndarray]:
+    def normalized(self, norm: Normalizer, angle_target: str = "measured", output: str = "absolute") -> dict[str, np.ndarray]:
         """Network inputs/targets: images plus the vectors mapped to [0, 1] by ``norm``.
 
         ``angle_target="command"`` adds ``angle_target``: at step t + 1 the target sent at t. A
         compliant joint (joint 7) lags its target, so a policy that learned the next *measured* angle
-        and sends it as the target lags twice; learning the command avoids that. ``delta`` makes the
-        angle target that next angle minus the measured angle at t, normalised as ``angle_delta``.
+        and sends it as the target lags twice; learning the command avoids that. ``output`` (the
+        config's ``angle_output``): "delta" makes that target minus the measured angle at t, normalised
+        as ``angle_delta``; "hybrid" puts the absolute and the delta target side by side.
         """
         out = {"images": self.images}
         out.update({n: norm.normalize(n, getattr(self, n)) for n in VECTORS})
         target = self.next_angle_target(angle_target)
-        if delta:
-            out["angle_target"] = norm.normalize("angle_delta", self.angle_delta(target))
+        absolute = norm.normalize("angle", target)
+        if output != "absolute":
+            delta = norm.normalize("angle_delta", self.angle_delta(target))
+            out["angle_target"] = delta if output == "delta" else np.concatenate([absolute, delta], -1)
         elif angle_target == "command":
-            out["angle_target"] = norm.normalize("angle", target)
+            out["angle_target"] = absolute
         return out
 
     def next_angle_target(self, angle_target: str) -> np.ndarray:

@@ -73,7 +73,8 @@ class PolicyModel(nn.Module):
         else:
             self.lstm = HierarchicalLSTM(dims, cfg.hidden, cfg.union_hidden)
             head_in = cfg.hidden
-        self.heads = nn.ModuleList(nn.Sequential(nn.Linear(head_in, d), lrelu()) for d in dims)
+        outs = (cfg.keypoint_dim, cfg.angle_out_dim, cfg.torque_dim, cfg.tactile_dim)
+        self.heads = nn.ModuleList(nn.Sequential(nn.Linear(head_in, d), lrelu()) for d in outs)
         self._init_weights()
 
     def _init_weights(self) -> None:

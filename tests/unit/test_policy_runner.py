@@ -83,21 +83,23 @@ def test_output_stays_in_the_training_range_and_mixing_uses_the_last_prediction(
     assert np.allclose(a[0], b[0]) and not np.allclose(a[2], b[2])
 
 
-def test_a_delta_policy_steps_from_the_measured_angle(setup):
-    eps, ds, norm, _ = setup
+@pytest.mark.parametrize("output", ["delta", "hybrid"])
+def test_a_delta_or_hybrid_policy_steps_from_the_measured_angle(setup, output):
     from dataclasses import replace
 
-    cfg = replace(CFG, angle_output="delta")
-    delta = ds.angle_delta(ds.angle)
-    norm = Normalizer.fit({n: getattr(ds, n) for n in VECTORS} | {"angle_delta": delta})
+    eps, ds, _, _ = setup
+    cfg = replace(CFG, angle_output=output, angle_anchor=0.25)
+    norm = Normalizer.fit({n: getattr(ds, n) for n in VECTORS} | {"angle_delta": ds.angle_delta(ds.angle)})
     ck = Checkpoint(cfg, norm, PolicyModel(cfg).state_dict())
-    data = to_tensors(ds.subset([0]).normalized(norm, delta=True))
+    data = to_tensors(ds.subset([0]).normalized(norm, output=output))
     with torch.no_grad():
-        pred, _, _ = ck.build_model().forward_window(data, 0, T - 1, None)
-    step = norm.denormalize("angle_delta", np.clip(pred["angle"][0].numpy(), 0, 1))
-    runner = PolicyRunner(ck, RunnerConfig(warmup=False))
+        head = np.clip(ck.build_model().forward_window(data, 0, T - 1, None)[0]["angle"][0].numpy(), 0, 1)
+    assert head.shape[-1] == (28 if output == "hybrid" else 14)
     obs = observations(eps[0])
+    expected = np.stack([o.q_arm for o in obs[:-1]]) + norm.denormalize("angle_delta", head[:, -14:])
+    if output == "hybrid":  # the step, pulled a quarter of the way toward the absolute prediction
+        expected = 0.75 * expected + 0.25 * norm.denormalize("angle", head[:, :14])
+    runner = PolicyRunner(ck, RunnerConfig())  # warm-up asked for, but a stepping policy never holds
     outs = [runner.step(o) for o in obs[:-1]]
     lo, hi = norm.low["angle"], norm.high["angle"]  # the target stays inside the training range
-    expected = np.clip(np.stack([o.q_arm for o in obs[:-1]]) + step, lo, hi)
-    assert np.allclose(np.stack([o.q_arm_next for o in outs]), expected, atol=1e-4)
+    assert np.allclose(np.stack([o.q_arm_next for o in outs]), np.clip(expected, lo, hi), atol=1e-4)

@@ -170,11 +170,14 @@ def test_a_delta_angle_target_is_the_next_command_minus_the_angle_it_was_sent_fr
     ds = PolicyDataset.from_sequences(CFG, eps)
     delta = ds.angle_delta(ds.next_angle_target("command"))
     norm = Normalizer.fit({n: getattr(ds, n) for n in VECTORS} | {"angle_delta": delta})
-    data = ds.normalized(norm, "command", delta=True)
+    data = ds.normalized(norm, "command", "delta")
     want = ds.command[:, :-1] - ds.angle[:, :-1]  # step t's target, relative to what was measured at t
     assert np.allclose(norm.denormalize("angle_delta", data["angle_target"][:, 1:]), want, atol=1e-5)
     assert np.allclose(delta[:, 0], 0.0)
     assert np.all((data["angle_target"] >= -1e-6) & (data["angle_target"] <= 1 + 1e-6))
+    both = ds.normalized(norm, "command", "hybrid")["angle_target"]  # absolute, then delta
+    assert both.shape[-1] == 28 and np.allclose(both[..., 14:], data["angle_target"])
+    assert np.allclose(both[..., :14], ds.normalized(norm, "command")["angle_target"])
 
 
 def test_training_a_delta_policy_records_its_output_kind_and_its_delta_range(tmp_path):
