@@ -72,6 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--masks", default="builtin", choices=["builtin", "oracle"],
                    help="builtin: the console's segmenter, each object auto-clicked once in clear view, tracking (the "
                    "masks a policy sees online; default); oracle: the renderer's exact masks")
+    d.add_argument("--perturb", type=float, default=0.0, metavar="RAD",
+                   help="execute the expert's commands with smooth joint noise of this std (rad), recording the "
+                   "expert's own command as the label (DART): demos that show the way back to the path (default 0)")
 
     # --- train ------------------------------------------------------------------------------
     t = sub.add_parser("train", help="train the policy on demonstration episodes")

@@ -39,6 +39,7 @@ DEMO_ANGLES = (30.0, 40.0, 50.0)
 DEMO_FOOT_CM = 19.0
 DEMO_TICKS = 210
 MASK_SOURCES = ("oracle", "builtin")
+MAX_PERTURB_RAD = 0.05  # beyond this the injected noise, not the expert, decides how a demo goes
 DEFAULT_MASKS = "builtin"  # the console's default online segmenter: train on the masks it will run on
 
 
@@ -92,14 +93,35 @@ def demo_conditions(count: int, seed: int = 0) -> list[tuple[SceneCondition, int
     return out
 
 
+class CommandPerturbation:
+    """Noise injected into the commands a demo executes (DART, Laskey et al. 2017), while the episode
+    records the expert's own command as the label: the demos then show the arm a little off the
+    expert's path and the command that leads back, which a policy needs once its own errors move it
+    there. Per arm joint an Ornstein-Uhlenbeck process of std ``std_rad`` and correlation time
+    ``ticks`` (smooth, like a tracking error, not a per-tick jitter), seeded by the demo's seed."""
+
+    def __init__(self, joints: int, std_rad: float, seed: int, ticks: float = 10.0):
+        self.std, self.rho = std_rad, float(np.exp(-1.0 / ticks))
+        self.rng = np.random.default_rng([seed, 0xDA27])
+        self.n = self.rng.normal(0.0, std_rad, joints)
+
+    def __call__(self) -> np.ndarray:
+        n = self.n
+        self.n = self.rho * n + self.std * np.sqrt(1.0 - self.rho ** 2) * self.rng.normal(size=n.shape)
+        return n
+
+
 def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: int, ticks: int,
-                image_width: int, segmented: SegmentedMasks | None = None) -> Iterator[tuple[EpisodeFrame, object]]:
+                image_width: int, segmented: SegmentedMasks | None = None,
+                perturb_rad: float = 0.0) -> Iterator[tuple[EpisodeFrame, object]]:
     """The frames of one expert demo (and each tick's WorldStep). The image is the camera's view at
     the start of the tick, the command the expert's answer to it; q/tau are measured then too.
-    Masks from ``segmented`` (a fresh one per demo), else the oracle's."""
+    Masks from ``segmented`` (a fresh one per demo), else the oracle's. ``perturb_rad`` > 0 executes
+    each command with a ``CommandPerturbation`` of that std on the arm joints (the label stays clean)."""
     step = world.reset(condition, seed)
     expert = ScriptedExpert(model, condition, seed)
     arm = model.arm_indices
+    perturb = CommandPerturbation(len(arm), perturb_rad, seed) if perturb_rad > 0 else None
     for tick in range(ticks):
         obs = observe(world, step, image_width)
         command = expert.act(step)
@@ -120,19 +142,23 @@ def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: in
             phase=int(step.phase),
             mode="EXPERT",
         ), step
-        step = world.step(command)
+        executed = np.array(command, dtype=float)
+        if perturb is not None:
+            executed[arm] += perturb()
+        step = world.step(executed)
 
 
-def demo_meta(model, condition: SceneCondition, seed: int, masks: str = "oracle") -> EpisodeMeta:
+def demo_meta(model, condition: SceneCondition, seed: int, masks: str = "oracle", perturb_rad: float = 0.0) -> EpisodeMeta:
+    perturbed = f", commands executed with {perturb_rad:g} rad joint noise (labels clean)" if perturb_rad > 0 else ""
     return EpisodeMeta(kind="demo", joint_names=list(model.joint_names), foot_length_cm=condition.foot_length_cm,
                        foot_angle_deg=condition.foot_angle_deg, background=condition.background,
                        motion_pattern="parallel+alternating", source="expert", seed=seed,
-                       notes=f"scripted expert in the sim, {masks} masks", mask_source=masks)
+                       notes=f"scripted expert in the sim, {masks} masks{perturbed}", mask_source=masks)
 
 
 def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ticks: int = DEMO_TICKS,
                 model=None, progress=print, masks: str = DEFAULT_MASKS,
-                segmenter_factory: Callable[[], Segmenter] | None = None) -> list[Path]:
+                segmenter_factory: Callable[[], Segmenter] | None = None, perturb_rad: float = 0.0) -> list[Path]:
     """Write ``count`` demos into ``out`` (created); returns the files. Each file is committed whole.
 
     ``masks``: "oracle" or a segmenter name ("builtin"); ``segmenter_factory`` builds that segmenter
@@ -145,6 +171,8 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
         raise UserError(f"--count must be at least 1, got {count}")
     if ticks < 1:
         raise UserError(f"--ticks must be at least 1, got {ticks}")
+    if not 0.0 <= perturb_rad <= MAX_PERTURB_RAD:
+        raise UserError(f"--perturb must be between 0 and {MAX_PERTURB_RAD} rad, got {perturb_rad:g}")
     width = check_width(image_width)
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -158,12 +186,12 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
     files = []
     for i, (cond, s) in enumerate(demo_conditions(count, seed)):
         path = out / f"demo_{i:03d}_angle{int(cond.foot_angle_deg)}_seed{s}.h5"
-        meta = demo_meta(model, cond, s, masks)
+        meta = demo_meta(model, cond, s, masks, perturb_rad)
         segmented = None if masks == "oracle" else SegmentedMasks(masks, segmenter_factory)
         judge = Judge(ticks)
         writer = EpisodeWriter(path, meta)
         try:
-            for frame, step in demo_frames(model, world, cond, s, ticks, width, segmented):
+            for frame, step in demo_frames(model, world, cond, s, ticks, width, segmented, perturb_rad):
                 writer.append(frame)
                 judge.observe(step)
             result = judge.result()
@@ -189,5 +217,5 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
 
 def run_cli(args) -> int:
     write_demos(Path(args.out), int(args.count), int(args.seed), int(args.image_size), int(args.ticks),
-                masks=args.masks)
+                masks=args.masks, perturb_rad=float(args.perturb))
     return 0

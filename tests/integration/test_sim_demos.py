@@ -86,3 +86,23 @@ def test_demos_cli_rejects_unknown_masks(tmp_path, capsys):
         main(["demos", "--count", "1", "--out", str(tmp_path / "d"), "--masks", "sam3"])
     assert exc.value.code == 2 and "--masks" in capsys.readouterr().err
     assert not (tmp_path / "d").exists()
+
+
+def test_perturbed_demos_execute_noisy_commands_but_record_the_experts_own(tmp_path, capsys):
+    """DART: the arm is driven a little off the expert's path; the label is still the expert's command."""
+    def frames(folder, *extra):
+        assert main(["demos", "--count", "1", "--out", str(folder), "--image-size", "64", "--ticks", "60",
+                     "--masks", "oracle", *extra]) == 0
+        with h5py.File(next(folder.glob("*.h5"))) as f:
+            return f["frames"]["q"][:], f["frames"]["command"][:], json.loads(f.attrs["meta"])
+
+    q0, c0, _ = frames(tmp_path / "clean")
+    q1, c1, meta = frames(tmp_path / "dart", "--perturb", "0.01")
+    stiff = list(range(6)) + list(range(7, 13))  # joint 7 of each arm is compliant and lags anyway
+    off_clean = np.abs(q0[1:, stiff] - c0[:-1, stiff]).max()
+    off = q1[1:, stiff] - c1[:-1, stiff]  # where the arm went minus what the expert asked for
+    assert off_clean < 1e-3 and 0.005 < off.std() < 0.02
+    assert np.abs(c1 - c0).max() > 1e-3  # the expert answered the perturbed arm
+    assert "0.01 rad joint noise" in meta["notes"]
+    assert main(["demos", "--count", "1", "--out", str(tmp_path / "bad"), "--perturb", "0.5"]) == 2
+    assert "--perturb" in capsys.readouterr().err and not (tmp_path / "bad").exists()
