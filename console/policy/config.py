@@ -41,10 +41,15 @@ class PolicyConfig:
     # (both; the target is the delta step pulled toward the absolute prediction by ``angle_anchor``).
     angle_output: str = "absolute"
     angle_anchor: float = 0.2
+    # The angle head predicts the target ``angle_horizon`` ticks ahead; online the arm is sent 1/horizon of
+    # the way there each tick, so a head error of e moves the arm by e/horizon (1: the paper's next step).
+    angle_horizon: int = 1
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
             raise ValueError(f"unknown variant {self.variant!r}; choose one of {', '.join(VARIANTS)}")
+        if self.angle_horizon < 1:
+            raise ValueError(f"angle_horizon must be at least 1 tick, got {self.angle_horizon}")
         if self.angle_output not in ANGLE_OUTPUTS:
             raise ValueError(f"unknown angle output {self.angle_output!r}; choose one of {', '.join(ANGLE_OUTPUTS)}")
         if self.image_size < 2 * CROP + 2:

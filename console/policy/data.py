@@ -131,35 +131,45 @@ class PolicyDataset:
                              pick(self.names), pick(self.lengths), pick(self.conditions),
                              command=None if self.command is None else self.command[idx])
 
-    def normalized(self, norm: Normalizer, angle_target: str = "measured", output: str = "absolute") -> dict[str, np.ndarray]:
+    def normalized(self, norm: Normalizer, angle_target: str = "measured", output: str = "absolute",
+                   horizon: int = 1) -> dict[str, np.ndarray]:
         """Network inputs/targets: images plus the vectors mapped to [0, 1] by ``norm``.
 
         ``angle_target="command"`` adds ``angle_target``: at step t + 1 the target sent at t. A
         compliant joint (joint 7) lags its target, so a policy that learned the next *measured* angle
         and sends it as the target lags twice; learning the command avoids that. ``output`` (the
         config's ``angle_output``): "delta" makes that target minus the measured angle at t, normalised
-        as ``angle_delta``; "hybrid" puts the absolute and the delta target side by side.
+        as ``angle_delta``; "hybrid" puts the absolute and the delta target side by side. ``horizon`` k:
+        the target after step t is the one of step t + k - 1 (``next_angle_target``).
         """
         out = {"images": self.images}
         out.update({n: norm.normalize(n, getattr(self, n)) for n in VECTORS})
-        target = self.next_angle_target(angle_target)
+        target = self.next_angle_target(angle_target, horizon)
         absolute = norm.normalize("angle", target)
         if output != "absolute":
             delta = norm.normalize("angle_delta", self.angle_delta(target))
             out["angle_target"] = delta if output == "delta" else np.concatenate([absolute, delta], -1)
-        elif angle_target == "command":
+        elif angle_target == "command" or horizon > 1:
             out["angle_target"] = absolute
         return out
 
-    def next_angle_target(self, angle_target: str) -> np.ndarray:
-        """(N, T, J) rad: at index t + 1 the angle the policy should reach after step t (index 0: the first angle)."""
+    def next_angle_target(self, angle_target: str, horizon: int = 1) -> np.ndarray:
+        """(N, T, J) rad: at index t + 1 the angle the policy should reach ``horizon`` ticks after step t
+        (the last frame beyond the end; index 0: the first angle)."""
         if angle_target == "measured":
-            return self.angle
-        if angle_target != "command":
+            base = self.angle
+        elif angle_target != "command":
             raise UserError(f"unknown angle target {angle_target!r}; choose measured or command")
-        if self.command is None:
+        elif self.command is None:
             raise UserError("these episodes carry no commands; train with the measured angle as target")
-        return np.concatenate([self.angle[:, :1], self.command[:, :-1]], 1)
+        else:
+            base = np.concatenate([self.angle[:, :1], self.command[:, :-1]], 1)
+        if horizon == 1:
+            return base
+        t = base.shape[1]
+        ahead = np.minimum(np.arange(t) + horizon - 1, t - 1)
+        ahead[0] = 0
+        return base[:, ahead]
 
     def angle_delta(self, target: np.ndarray) -> np.ndarray:
         """(N, T, J) rad: at index t + 1 ``target[t + 1]`` minus the measured angle at t (index 0: zero)."""

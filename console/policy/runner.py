@@ -52,16 +52,22 @@ class Policy(Protocol):
     def reset(self) -> None:
         """Forget the recurrent state: a new run starts."""
 
-    def _from_step(self, head: np.ndarray, q_arm: np.ndarray) -> np.ndarray:
-        """The next target (rad) from a delta or hybrid angle head (normalised): the measured angle plus
-        the predicted step, for ``hybrid`` pulled toward the absolute prediction by ``angle_anchor``."""
+    def _from_head(self, head: np.ndarray, q_arm: np.ndarray) -> np.ndarray:
+        """This tick's target (rad) from the angle head (normalised). The head's target ``angle_horizon``
+        ticks ahead: the absolute prediction, the measured angle plus the predicted step (delta), or
+        that step pulled toward the absolute prediction by ``angle_anchor`` (hybrid); the arm is sent
+        1/horizon of the way there."""
         cfg = self.checkpoint.config
         j = cfg.joint_dim
-        q_step = np.asarray(q_arm, np.float32) + self.norm.denormalize("angle_delta", head[-j:])
-        if cfg.angle_output == "delta":
-            return q_step
-        a = cfg.angle_anchor
-        return (1.0 - a) * q_step + a * self.norm.denormalize("angle", head[:j])
+        q = np.asarray(q_arm, np.float32)
+        if cfg.angle_output == "absolute":
+            ahead = self.norm.denormalize("angle", head)
+        else:
+            ahead = q + self.norm.denormalize("angle_delta", head[-j:])
+            if cfg.angle_output == "hybrid":
+                a = cfg.angle_anchor
+                ahead = (1.0 - a) * ahead + a * self.norm.denormalize("angle", head[:j])
+        return q + (ahead - q) / cfg.angle_horizon
 
     def step(self, obs: PolicyObservation) -> PolicyOutput:
         """The next arm target for this tick's observation; ``PolicyFailure`` when there is none."""
@@ -111,7 +117,8 @@ class PolicyRunner:
     def blend_ratio(self, tick: int) -> float:
         """Weight r of the measured angle in the commanded target at ``tick`` (0 = prediction only)."""
         c = self.config
-        if self.checkpoint.config.angle_output != "absolute":  # holding would lose the demos' first steps
+        if self.checkpoint.config.angle_output != "absolute" or self.checkpoint.config.angle_horizon > 1:
+            # a policy stepping from the measured angle would lose the held ticks' motion for good
             return 0.0
         if not c.warmup or tick > c.warmup_end:
             return 0.0
@@ -119,16 +126,22 @@ class PolicyRunner:
             return 1.0
         return float(min(max(c.warmup_r0 - c.warmup_dr * (tick - c.warmup_start), 0.0), 1.0))
 
-    def _from_step(self, head: np.ndarray, q_arm: np.ndarray) -> np.ndarray:
-        """The next target (rad) from a delta or hybrid angle head (normalised): the measured angle plus
-        the predicted step, for ``hybrid`` pulled toward the absolute prediction by ``angle_anchor``."""
+    def _from_head(self, head: np.ndarray, q_arm: np.ndarray) -> np.ndarray:
+        """This tick's target (rad) from the angle head (normalised). The head's target ``angle_horizon``
+        ticks ahead: the absolute prediction, the measured angle plus the predicted step (delta), or
+        that step pulled toward the absolute prediction by ``angle_anchor`` (hybrid); the arm is sent
+        1/horizon of the way there."""
         cfg = self.checkpoint.config
         j = cfg.joint_dim
-        q_step = np.asarray(q_arm, np.float32) + self.norm.denormalize("angle_delta", head[-j:])
-        if cfg.angle_output == "delta":
-            return q_step
-        a = cfg.angle_anchor
-        return (1.0 - a) * q_step + a * self.norm.denormalize("angle", head[:j])
+        q = np.asarray(q_arm, np.float32)
+        if cfg.angle_output == "absolute":
+            ahead = self.norm.denormalize("angle", head)
+        else:
+            ahead = q + self.norm.denormalize("angle_delta", head[-j:])
+            if cfg.angle_output == "hybrid":
+                a = cfg.angle_anchor
+                ahead = (1.0 - a) * ahead + a * self.norm.denormalize("angle", head[:j])
+        return q + (ahead - q) / cfg.angle_horizon
 
     def step(self, obs: PolicyObservation) -> PolicyOutput:
         t0 = time.perf_counter()
@@ -149,8 +162,8 @@ class PolicyRunner:
             out = self.model.step(x, self._state, decode_images=False)
         self._state = out.state
         pred = {n: np.clip(getattr(out, n)[0].numpy(), 0.0, 1.0) for n in ("angle", "torque", "tactile")}
-        if cfg.angle_output != "absolute":
-            pred["angle"] = np.clip(self.norm.normalize("angle", self._from_step(pred["angle"], obs.q_arm)), 0.0, 1.0)
+        if cfg.angle_output != "absolute" or cfg.angle_horizon > 1:
+            pred["angle"] = np.clip(self.norm.normalize("angle", self._from_head(pred["angle"], obs.q_arm)), 0.0, 1.0)
         self._prev = pred
         q_next = self.norm.denormalize("angle", pred["angle"])
         r = self.blend_ratio(self._tick)

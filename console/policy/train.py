@@ -236,13 +236,14 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
     torch.manual_seed(tc.seed)
     train_idx, held_idx = held_out_split(dataset, tc.held_out, tc.seed)
     train_set = dataset.subset(train_idx)
-    output = config.angle_output
+    output, horizon = config.angle_output, config.angle_horizon
     fit = {n: getattr(train_set, n) for n in VECTORS}
     if output != "absolute":
-        fit["angle_delta"] = train_set.angle_delta(train_set.next_angle_target(tc.angle_target))
+        fit["angle_delta"] = train_set.angle_delta(train_set.next_angle_target(tc.angle_target, horizon))
     norm = Normalizer.fit(fit)
-    train_data = to_tensors(train_set.normalized(norm, tc.angle_target, output))
-    held_data = to_tensors(dataset.subset(held_idx).normalized(norm, tc.angle_target, output)) if held_idx else None
+    train_data = to_tensors(train_set.normalized(norm, tc.angle_target, output, horizon))
+    held_data = (to_tensors(dataset.subset(held_idx).normalized(norm, tc.angle_target, output, horizon))
+                 if held_idx else None)
     model = PolicyModel(config)
     opt = torch.optim.Adam(model.parameters(), lr=tc.lr, eps=tc.eps)
     rng = np.random.default_rng(tc.seed)

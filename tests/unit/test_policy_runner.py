@@ -83,22 +83,27 @@ def test_output_stays_in_the_training_range_and_mixing_uses_the_last_prediction(
     assert np.allclose(a[0], b[0]) and not np.allclose(a[2], b[2])
 
 
-@pytest.mark.parametrize("output", ["delta", "hybrid"])
-def test_a_delta_or_hybrid_policy_steps_from_the_measured_angle(setup, output):
+@pytest.mark.parametrize("output, horizon", [("delta", 1), ("hybrid", 1), ("absolute", 4), ("delta", 4)])
+def test_a_stepping_policy_goes_from_the_measured_angle_toward_its_head(setup, output, horizon):
     from dataclasses import replace
 
     eps, ds, _, _ = setup
-    cfg = replace(CFG, angle_output=output, angle_anchor=0.25)
+    cfg = replace(CFG, angle_output=output, angle_anchor=0.25, angle_horizon=horizon)
     norm = Normalizer.fit({n: getattr(ds, n) for n in VECTORS} | {"angle_delta": ds.angle_delta(ds.angle)})
     ck = Checkpoint(cfg, norm, PolicyModel(cfg).state_dict())
-    data = to_tensors(ds.subset([0]).normalized(norm, output=output))
+    data = to_tensors(ds.subset([0]).normalized(norm, output=output, horizon=horizon))
     with torch.no_grad():
         head = np.clip(ck.build_model().forward_window(data, 0, T - 1, None)[0]["angle"][0].numpy(), 0, 1)
     assert head.shape[-1] == (28 if output == "hybrid" else 14)
     obs = observations(eps[0])
-    expected = np.stack([o.q_arm for o in obs[:-1]]) + norm.denormalize("angle_delta", head[:, -14:])
+    q = np.stack([o.q_arm for o in obs[:-1]])
+    if output == "absolute":
+        ahead = norm.denormalize("angle", head)
+    else:
+        ahead = q + norm.denormalize("angle_delta", head[:, -14:])
     if output == "hybrid":  # the step, pulled a quarter of the way toward the absolute prediction
-        expected = 0.75 * expected + 0.25 * norm.denormalize("angle", head[:, :14])
+        ahead = 0.75 * ahead + 0.25 * norm.denormalize("angle", head[:, :14])
+    expected = q + (ahead - q) / horizon  # a 1/horizon share of the way each tick
     runner = PolicyRunner(ck, RunnerConfig())  # warm-up asked for, but a stepping policy never holds
     outs = [runner.step(o) for o in obs[:-1]]
     lo, hi = norm.low["angle"], norm.high["angle"]  # the target stays inside the training range

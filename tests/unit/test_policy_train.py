@@ -191,3 +191,15 @@ def test_training_a_delta_policy_records_its_output_kind_and_its_delta_range(tmp
     assert ck.config.angle_output == "delta" and "angle_delta" in ck.normalizer.low
     with pytest.raises(ValueError, match="unknown angle output"):
         replace(CFG, angle_output="velocity")
+
+
+def test_a_longer_angle_horizon_targets_the_command_that_many_ticks_ahead():
+    eps = synthetic_episodes(2, 8, 24, 32, seed=5)
+    for ep in eps:
+        ep["command"] = ep["q"] + 0.01
+    ds = PolicyDataset.from_sequences(CFG, eps)
+    one, four = ds.next_angle_target("command"), ds.next_angle_target("command", 4)
+    assert np.allclose(four[:, 1:5], one[:, 4:8]) and np.allclose(four[:, 5:], one[:, 7:8])  # the end repeats
+    assert np.allclose(four[:, 0], one[:, 0])
+    with pytest.raises(ValueError, match="angle_horizon"):
+        replace(CFG, angle_horizon=0)
