@@ -58,6 +58,7 @@ class TrainConfig:
     weights: LossWeights = field(default_factory=LossWeights)
     keypoint_warmup_epochs: int = 1000  # S-curve of the keypoint weight, counted in epochs; 0 = none
     vector_noise: float = 0.1  # std of Gaussian noise on normalised vector inputs (targets stay clean)
+    force_noise: float | None = None  # the std on the torque and tactile inputs alone (None: vector_noise)
     image_noise: float = 0.02
     held_out: int = 2  # episodes kept out for checkpoint selection
     clip_grad: float = 1.0  # max gradient norm; 0 = none
@@ -179,7 +180,8 @@ def noisy(data: dict, cfg: TrainConfig, gen: torch.Generator, images: str = "mas
     if images != "rgb":
         out["images"] = augment_images(data["images"], cfg.augmentation, gen, masked_depth=images == "masked_depth")
     for name in ("images", *VECTORS):
-        std = cfg.image_noise if name == "images" else cfg.vector_noise
+        std = {"images": cfg.image_noise, "angle": cfg.vector_noise}.get(
+            name, cfg.vector_noise if cfg.force_noise is None else cfg.force_noise)
         if std > 0:
             out[name] = out[name] + std * torch.randn(data[name].shape, generator=gen)
     return out

@@ -11,9 +11,11 @@ from console.policy.checkpoint import load_checkpoint
 from console.policy.data import VECTORS, Normalizer, PolicyDataset, synthetic_episodes
 from console.policy.model import PolicyModel, StepInput
 from console.policy.train import (
+    NO_AUGMENTATION,
     PRESETS,
     LossWeights,
     keypoint_warmup,
+    noisy,
     resume_path,
     to_tensors,
     train,
@@ -203,3 +205,14 @@ def test_a_longer_angle_horizon_targets_the_command_that_many_ticks_ahead():
     assert np.allclose(four[:, 0], one[:, 0])
     with pytest.raises(ValueError, match="angle_horizon"):
         replace(CFG, angle_horizon=0)
+
+
+def test_force_noise_sets_the_torque_and_tactile_input_noise_apart_from_the_angles():
+    data = {n: torch.zeros(4, 50, 14 if n != "tactile" else 2) for n in VECTORS}
+    data["images"] = torch.zeros(4, 50, 2, 1, 16, 16)
+    tc = replace(PRESETS["tiny"][1], vector_noise=0.02, force_noise=0.3, image_noise=0.0, **NO_AUGMENTATION)
+    out = noisy(data, tc, torch.Generator().manual_seed(0))
+    assert out["angle"].std().item() == pytest.approx(0.02, rel=0.1)
+    assert out["torque"].std().item() == pytest.approx(0.3, rel=0.1) and out["tactile"].std().item() == pytest.approx(0.3, rel=0.15)
+    same = noisy(data, replace(tc, force_noise=None), torch.Generator().manual_seed(0))
+    assert same["torque"].std().item() == pytest.approx(0.02, rel=0.1)
