@@ -52,23 +52,6 @@ class Policy(Protocol):
     def reset(self) -> None:
         """Forget the recurrent state: a new run starts."""
 
-    def _from_head(self, head: np.ndarray, q_arm: np.ndarray) -> np.ndarray:
-        """This tick's target (rad) from the angle head (normalised). The head's target ``angle_horizon``
-        ticks ahead: the absolute prediction, the measured angle plus the predicted step (delta), or
-        that step pulled toward the absolute prediction by ``angle_anchor`` (hybrid); the arm is sent
-        1/horizon of the way there."""
-        cfg = self.checkpoint.config
-        j = cfg.joint_dim
-        q = np.asarray(q_arm, np.float32)
-        if cfg.angle_output == "absolute":
-            ahead = self.norm.denormalize("angle", head)
-        else:
-            ahead = q + self.norm.denormalize("angle_delta", head[-j:])
-            if cfg.angle_output == "hybrid":
-                a = cfg.angle_anchor
-                ahead = (1.0 - a) * ahead + a * self.norm.denormalize("angle", head[:j])
-        return q + (ahead - q) / cfg.angle_horizon
-
     def step(self, obs: PolicyObservation) -> PolicyOutput:
         """The next arm target for this tick's observation; ``PolicyFailure`` when there is none."""
 
