@@ -36,7 +36,7 @@ class PolicyConfig:
     temperature: float = 1e-4
     heatmap_sigma2: float = 0.1
     blur_sigma_px: float = 0.0  # Gaussian blur of masked depth at camera resolution before resizing
-    # What the angle head predicts (docs/policy.md "Why the arms crept"): "absolute" (the paper: the next
+    # What the angle head predicts (docs/policy.md "Why the arms creep"): "absolute" (the paper: the next
     # angles), "delta" (the next target minus the measured angle, normalised on its own range) or "hybrid"
     # (both; the target is the delta step pulled toward the absolute prediction by ``angle_anchor``).
     angle_output: str = "absolute"
