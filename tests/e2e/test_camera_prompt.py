@@ -27,7 +27,7 @@ def test_click_and_shift_click_prompt_the_segmenter(console_factory, open_page):
     page.get_by_role("button", name="Look through camera").click()
     client = app.server.get_clients()[page.client_id]
     wait_for(lambda: abs(client.camera.fov - app.ui.clients[page.client_id].scene.camera.vfov) < 1e-3)
-    snap = wait_for(lambda: (s := app.loop.bus.latest()).perception.rgb is not None and s, timeout=90)  # the sim camera's first frame: its own process starts first (slow on a busy machine)
+    wait_for(lambda: (s := app.loop.bus.latest()).perception.rgb is not None and s, timeout=90)  # the sim camera's first frame: its own process starts first (slow on a busy machine)
     truth = oracle_masks(app.robot.read().truth.object_ids)
     u, v = interior_point(truth[1])  # a pixel well inside the foot
     page.get_by_role("button", name="foot", exact=True).click()
@@ -56,9 +56,13 @@ def test_click_and_shift_click_prompt_the_segmenter(console_factory, open_page):
     assert abs(nu - bu) <= 1 and abs(nv - bv) <= 1 and label == 0
 
     # The builtin segmenter now tracks the foot, and the overlay shows its mask on the camera image.
-    snap = wait_for(lambda: (s := app.loop.bus.latest()).perception.masks is not None and s.perception.masks[1].any()
-                    and s)
-    assert iou(snap.perception.masks[1], truth[1]) > 0.5
+    # Perception runs at its own rate: on a busy machine the first masks may still be those of the first
+    # click alone, so wait for a result that has caught up with both points.
+    def foot_iou():
+        masks = app.loop.bus.latest().perception.masks
+        return iou(masks[1], truth[1]) if masks is not None and masks[1].any() else 0.0
+
+    wait_for(lambda: foot_iou() > 0.5, timeout=60, message=lambda: f"foot mask IoU {foot_iou():.2f} (want > 0.5)")
     width = 2 * app.ui.image_size[1]  # the thumbnail is drawn at twice the camera resolution
     count_foot_pixels = f"""() => {{ const e = [...document.images].find(i => i.naturalWidth === {width});
         if (!e) return 0; const c = document.createElement('canvas'); c.width = e.naturalWidth;
