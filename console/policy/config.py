@@ -70,6 +70,12 @@ class PolicyConfig:
         return 2 * self.joint_dim if self.angle_output == "hybrid" else self.joint_dim
 
     @property
+    def steps_from_measured(self) -> bool:
+        """The angle head's target is reached from the measured angle a step at a time (not the paper's
+        next angles): the runner then never holds for a warm-up, which would lose those steps for good."""
+        return self.angle_output != "absolute" or self.angle_horizon > 1
+
+    @property
     def map_size(self) -> int:
         return self.image_size - 2 * CROP
 

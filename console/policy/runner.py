@@ -100,10 +100,7 @@ class PolicyRunner:
     def blend_ratio(self, tick: int) -> float:
         """Weight r of the measured angle in the commanded target at ``tick`` (0 = prediction only)."""
         c = self.config
-        if self.checkpoint.config.angle_output != "absolute" or self.checkpoint.config.angle_horizon > 1:
-            # a policy stepping from the measured angle would lose the held ticks' motion for good
-            return 0.0
-        if not c.warmup or tick > c.warmup_end:
+        if not c.warmup or self.checkpoint.config.steps_from_measured or tick > c.warmup_end:
             return 0.0
         if tick < c.warmup_start:
             return 1.0
@@ -145,7 +142,7 @@ class PolicyRunner:
             out = self.model.step(x, self._state, decode_images=False)
         self._state = out.state
         pred = {n: np.clip(getattr(out, n)[0].numpy(), 0.0, 1.0) for n in ("angle", "torque", "tactile")}
-        if cfg.angle_output != "absolute" or cfg.angle_horizon > 1:
+        if cfg.steps_from_measured:
             pred["angle"] = np.clip(self.norm.normalize("angle", self._from_head(pred["angle"], obs.q_arm)), 0.0, 1.0)
         self._prev = pred
         q_next = self.norm.denormalize("angle", pred["angle"])

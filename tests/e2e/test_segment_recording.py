@@ -47,7 +47,9 @@ def test_segment_an_imported_recording_by_clicking_its_first_frame(console_facto
         try:
             close.nth(i).click(timeout=5_000, force=True)
         except PlaywrightError:
-            pass  # the notice closed itself meanwhile: nothing left to click away
+            if close.nth(i).is_visible():  # still there: clicking it really failed
+                raise
+            # else the notice closed itself meanwhile: nothing left to click away
     box = page.locator("canvas").first.bounding_box()
     clicks = first_frame_clicks(take)
     scale = app.ui.image_size[1] / draft.rgb.shape[1]

@@ -180,17 +180,15 @@ class RosRobot(Robot):
         with self._lock:
             self.info = msg
 
-    # ---- the control thread ----------------------------------------------------------------------
-
     def _decode_latest(self) -> None:
         """Decode the newest image once, at the console's camera size (on arrival, while the camera is used)."""
         import cv2
 
-        with self._lock:
+        with self._lock:  # claimed under the lock: each frame is decoded once, whichever thread gets it
             msg, count = self._image_msg, self._image_count
-        if msg is None or count == self._rgb_count:
-            return
-        self._rgb_count = count
+            if msg is None or count == self._rgb_count:
+                return
+            self._rgb_count = count
         try:
             rgb = images.rgb_from_message(msg)
         except ValueError as err:
@@ -202,6 +200,8 @@ class RosRobot(Robot):
         if self._rgb is None:
             self.camera_size = size
         self._rgb = rgb if (w, h) == self.camera_size else cv2.resize(rgb, self.camera_size, interpolation=cv2.INTER_AREA)
+
+    # ---- the control thread ----------------------------------------------------------------------
 
     def read(self) -> RobotState:
         with self._lock:
