@@ -115,7 +115,11 @@ def _measure(app: ConsoleApp, seconds: float, jog: bool) -> dict:
         rates.append(loop.perception.rate_hz())
         time.sleep(0.05)
     stats = loop.timer.stats()
-    return {"stats": stats, "ticks": loop.timer.ticks - start_ticks, "perception_hz": float(np.median(rates)),
+    ticks = loop.timer.ticks - start_ticks
+    modes: dict[str, int] = {}
+    for record in list(loop.tick_log)[-ticks:]:  # which modes the measured ticks ran in
+        modes[record.mode] = modes.get(record.mode, 0) + 1
+    return {"stats": stats, "ticks": ticks, "modes": modes, "perception_hz": float(np.median(rates)),
             "perception_frame_ms": loop.bus.latest().perception.latency_ms}
 
 
@@ -170,6 +174,7 @@ def run(args) -> dict:
             # Two frames perceived (a real-size SAM2 on a CPU takes seconds each): the rate is measurable.
             _wait(lambda: app.loop.bus.latest().perception.frame_index >= 1, 900, "no second frame perceived")
             teleop = _measure(app, seconds, jog=True)
+            realtime = app.loop.realtime
             busy = _stop_latencies(app, 40, busy=True)
             idle = _stop_latencies(app, 40, busy=False)
             autonomy = None
@@ -199,6 +204,7 @@ def run(args) -> dict:
         "abort_latency_median_ms": _p(busy, 50),
         "abort_latency_idle_p99_ms": _p(idle, 99),
         "idle_cpu_percent": round(idle_cpu, 1),
+        "control_thread_realtime": realtime,
         "sections_median_ms": {k: round(v, 3) for k, v in t.sections_median_ms.items()},
         "sections_p99_ms": {k: round(v, 3) for k, v in t.sections_p99_ms.items()},
     }
@@ -207,6 +213,7 @@ def run(args) -> dict:
         out.update({"autonomy_loop_rate_hz": round(a.rate_hz, 3), "autonomy_tick_median_ms": round(a.tick_median_ms, 3),
                     "autonomy_tick_p99_ms": round(a.tick_p99_ms, 3), "autonomy_overruns": a.overruns,
                     "autonomy_perception_hz": round(autonomy["perception_hz"], 2),
+                    "autonomy_ticks_by_mode": autonomy["modes"], "autonomy_end": start_message,
                     "autonomy_sections_p99_ms": {k: round(v, 3) for k, v in a.sections_p99_ms.items()}})
     elif app.loop.policy is not None:
         out["autonomy_refused"] = start_message

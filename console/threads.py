@@ -19,3 +19,14 @@ def lower_priority(niceness: int = 10) -> None:
         os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + niceness))
     except (AttributeError, OSError):
         pass
+
+
+def realtime_priority(priority: int = 10) -> bool:
+    """Put the calling thread in the FIFO real-time class where the process may (root or CAP_SYS_NICE):
+    it then runs as soon as it wakes, ahead of every ordinary thread and process. False where not
+    allowed or not on Linux; the thread keeps its ordinary priority."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))  # 0: the calling thread on Linux
+        return True
+    except (AttributeError, OSError):
+        return False

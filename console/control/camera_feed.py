@@ -1,7 +1,9 @@
 """What the loop sees: each new camera frame handed to the perception worker, its latest result taken.
 
 The frame is the robot's own (``RobotState.rgb``) or an external camera's. Handing over and taking
-back never block (the worker is latest-wins). Nobody looking (no browser), no recording and no run:
+back never block (the worker is latest-wins). The worker gets the tick's frame when the tick is done
+(``hand_over``): started mid-tick, its Python competed with the policy and the IK for the interpreter
+lock and stretched the tick (bench loop). An inline worker perceives it at once, as the tick reads it. Nobody looking (no browser), no recording and no run:
 the robot is told its camera is unused and nothing is segmented, so an idle console costs little.
 Control thread only.
 """
@@ -28,6 +30,7 @@ class CameraFeed:
         self.seen: PerceivedFrame | None = None  # the latest perception result taken
         self.seen_ok_t = -float("inf")  # capture time (monotonic s) of the latest frame perceived without error
         self._on: bool | None = None
+        self._frame: tuple | None = None  # (rgb, truth, t) for the worker once the tick is done
 
     def update(self, state: RobotState, needed: bool) -> None:
         """Once per tick. ``needed``: a recording or a run uses the images whoever watches."""
@@ -43,9 +46,17 @@ class CameraFeed:
             rgb, truth, t = (frame.rgb, None, frame.t) if frame is not None else (None, None, t)
         if rgb is not None:
             self.camera_rgb = rgb
-            self.perception.offer(rgb, truth, t)
+            self._frame = (rgb, truth, t)
+            if self.perception.inline:
+                self.hand_over()
         seen = self.perception.latest()
         if seen is not None and seen is not self.seen:
             self.seen = seen
             if seen.result.ok:
                 self.seen_ok_t = seen.frame_t
+
+    def hand_over(self) -> None:
+        """Give the worker the tick's frame; the loop calls it when the tick is done."""
+        if self._frame is not None:
+            self.perception.offer(*self._frame)
+            self._frame = None

@@ -39,6 +39,7 @@ from console.policy.runner import Policy
 from console.robot.model import RobotModel
 from console.robot.state import Phase, RobotState
 from console.robot.teleop import TeleopMapper
+from console.threads import realtime_priority
 
 
 class ControlLoop:
@@ -63,6 +64,7 @@ class ControlLoop:
         self.stops = self.inbox.stops
         self._halt = threading.Event()
         self._thread: threading.Thread | None = None
+        self.realtime = False  # the control thread runs in the real-time class (LoopConfig.realtime_priority)
         self.tick = 0
         # What the control thread keeps between ticks (only it writes these).
         self.mode: ControlMode = Hold()
@@ -122,6 +124,7 @@ class ControlLoop:
     # ---- the control thread ----------------------------------------------------------------
 
     def _run(self) -> None:
+        self.realtime = self.config.realtime_priority and realtime_priority()
         while not self._halt.is_set():
             self.stops.sleep_until(self.timer.next_deadline(), self.clock, self._serve_stops, self._halt)
             if self._halt.is_set():
@@ -168,6 +171,7 @@ class ControlLoop:
             self.trip(Trip(SafetyRule.LOOP_OVERRUN, f"tick took {compute * 1e3:.0f} ms"))
             snap = build_snapshot(self, state, t0)
         self.bus.publish(snap)
+        self.feed.hand_over()
         self.tick += 1
         return snap
 

@@ -12,3 +12,6 @@ class LoopConfig:
     home_speed_fraction: float = 0.3  # of the velocity rating, for ramped moves to poses
     home_tolerance_rad: float = 0.01
     tick_log_size: int = 4000
+    # The control thread asks for the FIFO real-time class (granted to root or CAP_SYS_NICE; otherwise it
+    # stays at normal priority): then a busy core cannot delay the tick's wake-up or its compute.
+    realtime_priority: bool = True

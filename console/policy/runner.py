@@ -75,6 +75,41 @@ class RunnerConfig:
     threads: int | None = 1
 
 
+def traced_step(model, config):
+    """``model.step`` without the image decoders as one TorchScript graph, the state passed explicitly.
+
+    Why: eager PyTorch gives up the interpreter lock around each of the step's ~100 operators and must
+    win it back from the console's other Python threads every time, up to a switch interval (5 ms) each:
+    a 1.8 ms step took 6-19 ms in the running console (bench loop). The traced graph gives it up once.
+    Shapes are fixed by the checkpoint (batch 1, ``image_size``), so a trace is exact; a test checks it
+    against the eager step over many ticks for every variant. TorchScript is deprecated in the pinned
+    torch (2.13) in favour of torch.compile / torch.export, neither of which runs a graph under one release
+    of the lock on a CPU without a compiler toolchain; the warning is silenced here only.
+    """
+    import warnings
+
+    import torch
+
+    from console.policy.model import StepInput
+
+    class OnlineStep(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.model = model
+
+        def forward(self, images, angle, torque, tactile, state):
+            out = self.model.step(StepInput(images, angle, torque, tactile), state, decode_images=False)
+            return out.angle, out.torque, out.tactile, out.enc_pts, out.dec_pts, out.state
+
+    c = config
+    example = (torch.zeros(1, c.num_objects, c.image_channels, c.image_size, c.image_size),
+               torch.zeros(1, c.joint_dim), torch.zeros(1, c.torque_dim), torch.zeros(1, c.tactile_dim),
+               model.zero_state(1))
+    with torch.inference_mode(), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=DeprecationWarning, module="torch.jit")
+        return torch.jit.trace(OnlineStep().eval(), example, check_trace=False)
+
+
 class PolicyRunner:
     """Wraps a checkpoint for online use: ``reset()`` at episode start, then ``step(obs)`` each tick."""
 
@@ -88,12 +123,13 @@ class PolicyRunner:
         self.name = checkpoint.path.name if checkpoint.path else checkpoint.config.variant  # for logs and the UI
         self.config = config or RunnerConfig()
         self.model = checkpoint.build_model()
+        self._step = traced_step(self.model, checkpoint.config)
         self.norm = checkpoint.normalizer
         self.reset()
 
     def reset(self) -> None:
         """Zero LSTM state; the next step is tick 0."""
-        self._state = None
+        self._state = self.model.zero_state(1)
         self._tick = 0
         self._prev: dict[str, np.ndarray] | None = None
 
@@ -134,14 +170,12 @@ class PolicyRunner:
         a = self.config.input_mix
         if self._prev is not None and a < 1.0:
             vec = {n: a * v + (1.0 - a) * self._prev[n] for n, v in vec.items()}
-        from console.policy.model import StepInput
-
         with torch.inference_mode():
-            x = StepInput(torch.from_numpy(images), *(torch.from_numpy(vec[n][None]) for n in
-                                                      ("angle", "torque", "tactile")))
-            out = self.model.step(x, self._state, decode_images=False)
-        self._state = out.state
-        pred = {n: np.clip(getattr(out, n)[0].numpy(), 0.0, 1.0) for n in ("angle", "torque", "tactile")}
+            angle, torque, tactile, enc_pts, dec_pts, self._state = self._step(
+                torch.from_numpy(images), *(torch.from_numpy(vec[n][None]) for n in ("angle", "torque", "tactile")),
+                self._state)
+        pred = {n: np.clip(v[0].numpy(), 0.0, 1.0) for n, v in (("angle", angle), ("torque", torque),
+                                                                 ("tactile", tactile))}
         if cfg.steps_from_measured:
             pred["angle"] = np.clip(self.norm.normalize("angle", self._from_head(pred["angle"], obs.q_arm)), 0.0, 1.0)
         self._prev = pred
@@ -149,8 +183,8 @@ class PolicyRunner:
         r = self.blend_ratio(self._tick)
         if r > 0:
             q_next = ((1.0 - r) * q_next + r * np.asarray(obs.q_arm, np.float32)).astype(np.float32)
-        kp_now = out.enc_pts[0].numpy().copy()
-        kp_next = out.dec_pts[0].numpy().copy()
+        kp_now = enc_pts[0].numpy().copy()
+        kp_next = dec_pts[0].numpy().copy()
         kp_next[..., :2] = np.clip(kp_next[..., :2], 0.0, 1.0)
         tick = self._tick
         self._tick += 1

@@ -68,3 +68,43 @@ def test_the_rate_is_the_recent_period_and_falls_when_perception_stalls():
     assert worker.rate_hz(now=10.9) == pytest.approx(0.1)  # a stalled segmenter: 10 s of silence
     worker.offer(worker.latest().rgb, None, 10.0)  # the same frame object again is not perceived twice
     assert worker.latest().frame_t == pytest.approx(0.9)
+
+
+def test_the_loop_hands_its_frame_to_the_worker_after_the_tick():
+    """Started mid-tick, the worker's Python competed with the policy for the interpreter lock: the
+    camera feed gives the frame over only at ``hand_over`` (end of tick); an inline worker perceives it
+    in ``update``, before the tick's mode reads it."""
+    import time
+
+    from console.control.camera_feed import CameraFeed
+    from console.robot.model import RobotModel
+    from console.robot.state import RobotState
+    from console.sim.robot import SimRobot
+
+    model = RobotModel.load()
+    robot = SimRobot(model, render=False)
+    z = np.zeros(model.n)
+    seg = Gate()
+    worker = PerceptionWorker(PerceptionPipeline(seg, make_depth("sim")))
+    worker.start()
+    try:
+        feed = CameraFeed(robot, worker)
+        feed.update(RobotState(1.0, z, z, z, np.zeros(2), frame(7)), needed=True)
+        time.sleep(0.3)  # a worker offered the frame would have started on it by now
+        assert seg.seen == [] and not worker.busy
+        feed.hand_over()
+        seg.gate.release()
+        deadline = time.monotonic() + 30
+        while worker.latest() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert seg.seen == [7] and worker.latest().frame_t == 1.0
+        feed.hand_over()  # nothing new: not offered again
+    finally:
+        worker.stop()
+
+    inline_seg = Gate()
+    inline_seg.gate.release()
+    inline = PerceptionWorker(PerceptionPipeline(inline_seg, make_depth("sim")), inline=True)
+    feed = CameraFeed(robot, inline)
+    feed.update(RobotState(2.0, z, z, z, np.zeros(2), frame(9)), needed=True)
+    assert inline_seg.seen == [9] and feed.seen is not None and feed.seen.frame_t == 2.0

@@ -108,3 +108,28 @@ def test_a_stepping_policy_goes_from_the_measured_angle_toward_its_head(setup, o
     outs = [runner.step(o) for o in obs[:-1]]
     lo, hi = norm.low["angle"], norm.high["angle"]  # the target stays inside the training range
     assert np.allclose(np.stack([o.q_arm_next for o in outs]), np.clip(expected, lo, hi), atol=1e-4)
+
+
+@pytest.mark.parametrize("variant", ["full", "no_dam", "no_sknet", "no_hlstm", "no_sam_dam"])
+def test_the_traced_step_is_the_eager_step_for_every_variant(setup, variant):
+    from dataclasses import replace
+
+    from console.policy.data import prepare_images
+    from console.policy.model import StepInput
+
+    eps, _, norm, _ = setup
+    cfg = replace(CFG, variant=variant)
+    torch.manual_seed(1)
+    runner = PolicyRunner(Checkpoint(cfg, norm, PolicyModel(cfg).state_dict()), RunnerConfig(warmup=False))
+    state = None
+    for obs in observations(eps[0]):
+        out = runner.step(obs)
+        images = torch.from_numpy(prepare_images(cfg, obs.masked_depth[None], obs.masks[None], obs.rgb[None]))
+        vec = [torch.from_numpy(np.clip(norm.normalize(n, np.asarray(v, np.float32)), 0, 1)[None])
+               for n, v in (("angle", obs.q_arm), ("torque", obs.tau_arm), ("tactile", obs.tactile))]
+        with torch.no_grad():
+            eager = runner.model.step(StepInput(images, *vec), state, decode_images=False)
+        state = eager.state
+        q = norm.denormalize("angle", np.clip(eager.angle[0].numpy(), 0, 1))
+        assert np.allclose(out.q_arm_next, q, atol=1e-5)
+        assert np.allclose(out.keypoints_now, eager.enc_pts[0].numpy(), atol=1e-5)
