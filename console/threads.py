@@ -23,10 +23,12 @@ def lower_priority(niceness: int = 10) -> None:
 
 def realtime_priority(priority: int = 10) -> bool:
     """Put the calling thread in the FIFO real-time class where the process may (root or CAP_SYS_NICE):
-    it then runs as soon as it wakes, ahead of every ordinary thread and process. False where not
-    allowed or not on Linux; the thread keeps its ordinary priority."""
+    it then runs as soon as it wakes, ahead of every ordinary thread and process. Threads and processes
+    it starts (episode writers, policy workers) are ordinary again (reset on fork): they must not compete
+    with it at its own priority. False where not allowed or not on Linux; the thread keeps its priority."""
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))  # 0: the calling thread on Linux
+        policy = os.SCHED_FIFO | os.SCHED_RESET_ON_FORK
+        os.sched_setscheduler(0, policy, os.sched_param(priority))  # 0: the calling thread on Linux
         return True
     except (AttributeError, OSError):
         return False
