@@ -3,9 +3,9 @@
 The frame is the robot's own (``RobotState.rgb``) or an external camera's. Handing over and taking
 back never block (the worker is latest-wins). The worker gets the tick's frame when the tick is done
 (``hand_over``): started mid-tick, its Python competed with the policy and the IK for the interpreter
-lock and stretched the tick (bench loop). An inline worker perceives it at once, as the tick reads it. Nobody looking (no browser), no recording and no run:
-the robot is told its camera is unused and nothing is segmented, so an idle console costs little.
-Control thread only.
+lock and stretched the tick (bench loop). An inline worker perceives it at once, as the tick reads it.
+Nobody looking (no browser), no recording and no run: the robot is told its camera is unused and
+nothing is segmented, so an idle console costs little. Control thread only.
 """
 
 from __future__ import annotations
