@@ -42,14 +42,15 @@ def _random_checkpoint(cfg):
 
 
 def step_latency(cfg, steps: int = 300) -> dict:
-    """Median and p99 of PolicyRunner.step (image preparation included), after 20 warm-up steps."""
+    """Median and p99 of PolicyRunner.step (image preparation included) after 20 steps, and the slowest
+    of those first 20 (a run's first ticks: TorchScript's first calls must happen at load time)."""
     from console.policy.runner import PolicyRunner, RunnerConfig
 
     runner = PolicyRunner(_random_checkpoint(cfg), RunnerConfig(threads=1))
     obs = _observations(steps + 20)
     times = [runner.step(o).latency_ms for o in obs]
     t = np.asarray(times[20:])
-    return {"median": float(np.median(t)), "p99": float(np.percentile(t, 99))}
+    return {"median": float(np.median(t)), "p99": float(np.percentile(t, 99)), "first_max": float(max(times[:20]))}
 
 
 def train_window_ms(cfg, tc, repeats: int = 3) -> float:
@@ -118,7 +119,8 @@ def run(args=None) -> dict:
     paper = step_latency(paper_cfg)
     default = step_latency(default_cfg)
     result.update(step_p99_ms=paper["p99"], step_median_ms=paper["median"],
-                  step_p99_ms_default=default["p99"], step_median_ms_default=default["median"])
+                  step_p99_ms_default=default["p99"], step_median_ms_default=default["median"],
+                  first_steps_max_ms=paper["first_max"], first_steps_max_ms_default=default["first_max"])
     result["train_step_ms"] = train_window_ms(default_cfg, default_tc)
     result["train_step_ms_paper"] = train_window_ms(paper_cfg, replace(paper_tc, window=30), repeats=1)
     run_ = train_run("default", epochs=1, timeout_s=1800)

@@ -107,7 +107,10 @@ def traced_step(model, config):
                model.zero_state(1))
     with torch.inference_mode(), warnings.catch_warnings():
         warnings.filterwarnings("ignore", category=DeprecationWarning, module="torch.jit")
-        return torch.jit.trace(OnlineStep().eval(), example, check_trace=False)
+        traced = torch.jit.trace(OnlineStep().eval(), example, check_trace=False)
+        for _ in range(3):  # TorchScript profiles and optimises its first two calls (65 and 27 ms, measured):
+            traced(*example)  # here at load time, not in the run's first ticks (a 100 ms tick trips the loop)
+    return traced
 
 
 class PolicyRunner:
