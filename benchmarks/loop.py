@@ -178,6 +178,10 @@ def run(args) -> dict:
             busy = _stop_latencies(app, 40, busy=True)
             idle = _stop_latencies(app, 40, busy=False)
             autonomy = None
+            teleop_trip = app.loop.fault  # the jog pattern can reach the workspace box: reported, acknowledged
+            if teleop_trip is not None:
+                app.loop.post(I.ClearFault(None))
+                _wait(lambda: app.loop.fault is None, 10, "the teleop trip was not acknowledged")
             if app.loop.policy is not None:
                 app.loop.post(I.StartAutonomous(None, ticks=int(20 * (seconds + 5))))
                 time.sleep(0.5)
@@ -205,6 +209,7 @@ def run(args) -> dict:
         "abort_latency_idle_p99_ms": _p(idle, 99),
         "idle_cpu_percent": round(idle_cpu, 1),
         "control_thread_realtime": realtime,
+        "teleop_trip": None if teleop_trip is None else str(teleop_trip),
         "sections_median_ms": {k: round(v, 3) for k, v in t.sections_median_ms.items()},
         "sections_p99_ms": {k: round(v, 3) for k, v in t.sections_p99_ms.items()},
     }
