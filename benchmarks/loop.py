@@ -21,6 +21,7 @@ import random
 import resource
 import tempfile
 import time
+from collections import Counter
 
 import numpy as np
 
@@ -116,10 +117,9 @@ def _measure(app: ConsoleApp, seconds: float, jog: bool) -> dict:
         time.sleep(0.05)
     stats = loop.timer.stats()
     ticks = loop.timer.ticks - start_ticks
-    modes: dict[str, int] = {}
-    for record in list(loop.tick_log)[-ticks:]:  # which modes the measured ticks ran in
-        modes[record.mode] = modes.get(record.mode, 0) + 1
-    return {"stats": stats, "ticks": ticks, "modes": modes, "perception_hz": float(np.median(rates)),
+    log = list(loop.tick_log)
+    modes = Counter(record.mode for record in log[max(0, len(log) - ticks):])  # which modes the measured ticks ran in
+    return {"stats": stats, "ticks": ticks, "modes": dict(modes), "perception_hz": float(np.median(rates)),
             "perception_frame_ms": loop.bus.latest().perception.latency_ms}
 
 
@@ -187,7 +187,7 @@ def run(args) -> dict:
                 time.sleep(0.5)
                 started = app.loop.running is not None or app.loop.bus.latest().mode.value == "HOMING"
                 autonomy = _measure(app, seconds, jog=False) if started else None
-                start_message = app.loop.bus.latest().message
+                last_message = app.loop.bus.latest().message
                 app.loop.post(I.Stop(None, "bench done"))
         finally:
             if browser is not None:
@@ -218,8 +218,8 @@ def run(args) -> dict:
         out.update({"autonomy_loop_rate_hz": round(a.rate_hz, 3), "autonomy_tick_median_ms": round(a.tick_median_ms, 3),
                     "autonomy_tick_p99_ms": round(a.tick_p99_ms, 3), "autonomy_overruns": a.overruns,
                     "autonomy_perception_hz": round(autonomy["perception_hz"], 2),
-                    "autonomy_ticks_by_mode": autonomy["modes"], "autonomy_end": start_message,
+                    "autonomy_ticks_by_mode": autonomy["modes"], "autonomy_end": last_message,
                     "autonomy_sections_p99_ms": {k: round(v, 3) for k, v in a.sections_p99_ms.items()}})
     elif app.loop.policy is not None:
-        out["autonomy_refused"] = start_message
+        out["autonomy_refused"] = last_message
     return out

@@ -75,7 +75,7 @@ class RunnerConfig:
     threads: int | None = 1
 
 
-def traced_step(model, config):
+def traced_step(model):
     """``model.step`` without the image decoders as one TorchScript graph, the state passed explicitly.
 
     Why: eager PyTorch gives up the interpreter lock around each of the step's ~100 operators and must
@@ -101,7 +101,7 @@ def traced_step(model, config):
             out = self.model.step(StepInput(images, angle, torque, tactile), state, decode_images=False)
             return out.angle, out.torque, out.tactile, out.enc_pts, out.dec_pts, out.state
 
-    c = config
+    c = model.config
     example = (torch.zeros(1, c.num_objects, c.image_channels, c.image_size, c.image_size),
                torch.zeros(1, c.joint_dim), torch.zeros(1, c.torque_dim), torch.zeros(1, c.tactile_dim),
                model.zero_state(1))
@@ -126,7 +126,7 @@ class PolicyRunner:
         self.name = checkpoint.path.name if checkpoint.path else checkpoint.config.variant  # for logs and the UI
         self.config = config or RunnerConfig()
         self.model = checkpoint.build_model()
-        self._step = traced_step(self.model, checkpoint.config)
+        self._step = traced_step(self.model)
         self.norm = checkpoint.normalizer
         self.reset()
 

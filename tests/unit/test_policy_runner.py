@@ -1,12 +1,21 @@
 """The online runner: the same numbers as the training forward pass, warm-up, clamping."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
 
 from console.policy.checkpoint import Checkpoint
-from console.policy.data import VECTORS, Normalizer, PolicyDataset, masked_depth, synthetic_episodes
-from console.policy.model import PolicyModel
+from console.policy.data import (
+    VECTORS,
+    Normalizer,
+    PolicyDataset,
+    masked_depth,
+    prepare_images,
+    synthetic_episodes,
+)
+from console.policy.model import PolicyModel, StepInput
 from console.policy.runner import PolicyObservation, PolicyRunner, RunnerConfig
 from console.policy.train import PRESETS, to_tensors
 
@@ -112,11 +121,6 @@ def test_a_stepping_policy_goes_from_the_measured_angle_toward_its_head(setup, o
 
 @pytest.mark.parametrize("variant", ["full", "no_dam", "no_sknet", "no_hlstm", "no_sam_dam"])
 def test_the_traced_step_is_the_eager_step_for_every_variant(setup, variant):
-    from dataclasses import replace
-
-    from console.policy.data import prepare_images
-    from console.policy.model import StepInput
-
     eps, _, norm, _ = setup
     cfg = replace(CFG, variant=variant)
     torch.manual_seed(1)
