@@ -75,6 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--perturb", type=float, default=0.0, metavar="RAD",
                    help="execute the expert's commands with smooth joint noise of this std (rad), recording the "
                    "expert's own command as the label (DART): demos that show the way back to the path (default 0)")
+    d.add_argument("--policy", default=None, metavar="CKPT",
+                   help="labelled rollouts (DAgger): this checkpoint ('shipped' or a path) drives the arms, blended "
+                   "with the expert, and the expert's command is recorded as the label")
+    d.add_argument("--expert-weight", type=float, default=0.5, metavar="W",
+                   help="with --policy: the expert's share of the executed command, 0-1 (default 0.5)")
 
     # --- train ------------------------------------------------------------------------------
     t = sub.add_parser("train", help="train the policy on demonstration episodes")
@@ -90,6 +95,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--angle-output", default=None, choices=["absolute", "delta", "hybrid"],
                    help="what the angle head predicts: the next angles, the step from the measured angle, or "
                    "both (default: the preset's)")
+    t.add_argument("--init", default=None, metavar="CKPT",
+                   help="start from this checkpoint's weights, network and normaliser ('shipped' or a path): "
+                   "fine-tune it, e.g. on demos plus labelled rollouts (demos --policy)")
     t.add_argument("--candidate-every", type=int, default=None, metavar="K",
                    help="save a candidate checkpoint every K epochs (default: the preset's; 0: none)")
     t.add_argument("--select-by-rollouts", type=int, default=None, metavar="N",

@@ -13,6 +13,13 @@ the console's builtin segmenter the way an online run does: clicked on the first
 Training on these teaches the policy the edges and flicker it will see online instead of the oracle's
 perfect ones. The episode's ``mask_source`` and ``prompts`` say which masks it holds and how they were
 seeded. A segmenter failure mid-demo stops the command with one line and that demo is not written.
+
+Labelled rollouts (``--policy CKPT``, DAgger, Ross et al. 2011): a trained policy drives the arms,
+blended with the expert (``--expert-weight``), and each frame records the expert's command as the
+label. A policy trained on demos alone drifts into states the demos never show (docs/policy.md: it
+creeps, or approaches a foot that is not where the demos' foot was); these episodes show it the way
+back from exactly those states, and the way back depends on where the foot is, which only the camera
+tells it.
 """
 
 from __future__ import annotations
@@ -40,6 +47,7 @@ DEMO_FOOT_CM = 19.0
 DEMO_TICKS = 210
 MASK_SOURCES = ("oracle", "builtin")
 MAX_PERTURB_RAD = 0.05  # beyond this the injected noise, not the expert, decides how a demo goes
+DEFAULT_EXPERT_WEIGHT = 0.5  # of the expert's command in what a labelled rollout executes
 DEFAULT_MASKS = "builtin"  # the console's default online segmenter: train on the masks it will run on
 
 
@@ -113,18 +121,26 @@ class CommandPerturbation:
 
 def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: int, ticks: int,
                 image_width: int, segmented: SegmentedMasks | None = None,
-                perturb_rad: float = 0.0) -> Iterator[tuple[EpisodeFrame, object]]:
+                perturb_rad: float = 0.0, driver=None,
+                expert_weight: float = DEFAULT_EXPERT_WEIGHT) -> Iterator[tuple[EpisodeFrame, object]]:
     """The frames of one expert demo (and each tick's WorldStep). The image is the camera's view at
     the start of the tick, the command the expert's answer to it; q/tau are measured then too.
     Masks from ``segmented`` (a fresh one per demo), else the oracle's. ``perturb_rad`` > 0 executes
-    each command with a ``CommandPerturbation`` of that std on the arm joints (the label stays clean)."""
+    each command with a ``CommandPerturbation`` of that std on the arm joints (the label stays clean).
+    ``driver`` (a controller: ``reset(condition, seed)``, ``act(observation)``) makes it a labelled
+    rollout: the arms execute ``expert_weight`` x the expert's command + the rest x the driver's."""
     step = world.reset(condition, seed)
     expert = ScriptedExpert(model, condition, seed)
     arm = model.arm_indices
     perturb = CommandPerturbation(len(arm), perturb_rad, seed) if perturb_rad > 0 else None
+    if driver is not None:
+        driver.reset(condition, seed)
     for tick in range(ticks):
         obs = observe(world, step, image_width)
         command = expert.act(step)
+        executed = np.array(command, dtype=float)
+        if driver is not None:
+            executed[arm] += (1.0 - expert_weight) * (np.asarray(driver.act(obs), dtype=float)[arm] - executed[arm])
         if segmented is None:
             masks = np.stack([obs.object_ids == ObjectId.SOCK, obs.object_ids == ObjectId.FOOT])
         else:
@@ -142,27 +158,32 @@ def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: in
             phase=int(step.phase),
             mode="EXPERT",
         ), step
-        executed = np.array(command, dtype=float)
         if perturb is not None:
             executed[arm] += perturb()
         step = world.step(executed)
 
 
-def demo_meta(model, condition: SceneCondition, seed: int, masks: str = "oracle", perturb_rad: float = 0.0) -> EpisodeMeta:
+def demo_meta(model, condition: SceneCondition, seed: int, masks: str = "oracle", perturb_rad: float = 0.0,
+              policy: str | None = None, expert_weight: float = DEFAULT_EXPERT_WEIGHT) -> EpisodeMeta:
     perturbed = f", commands executed with {perturb_rad:g} rad joint noise (labels clean)" if perturb_rad > 0 else ""
+    if policy is not None:
+        perturbed += (f", arms driven by policy {policy} blended with the expert at weight {expert_weight:g} "
+                      "(labels: the expert's commands)")
     return EpisodeMeta(kind="demo", joint_names=list(model.joint_names), foot_length_cm=condition.foot_length_cm,
                        foot_angle_deg=condition.foot_angle_deg, background=condition.background,
-                       motion_pattern="parallel+alternating", source="expert", seed=seed,
-                       notes=f"scripted expert in the sim, {masks} masks{perturbed}", mask_source=masks)
+                       motion_pattern="parallel+alternating", source="expert" if policy is None else "expert-labelled policy",
+                       seed=seed, notes=f"scripted expert in the sim, {masks} masks{perturbed}", mask_source=masks)
 
 
 def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ticks: int = DEMO_TICKS,
                 model=None, progress=print, masks: str = DEFAULT_MASKS,
-                segmenter_factory: Callable[[], Segmenter] | None = None, perturb_rad: float = 0.0) -> list[Path]:
+                segmenter_factory: Callable[[], Segmenter] | None = None, perturb_rad: float = 0.0,
+                policy: str | None = None, expert_weight: float = DEFAULT_EXPERT_WEIGHT) -> list[Path]:
     """Write ``count`` demos into ``out`` (created); returns the files. Each file is committed whole.
 
     ``masks``: "oracle" or a segmenter name ("builtin"); ``segmenter_factory`` builds that segmenter
-    (default: the registered backend of that name)."""
+    (default: the registered backend of that name). ``policy`` (a checkpoint, "shipped") makes them
+    labelled rollouts (``demo_frames``'s driver), the policy seeing the masks ``masks`` names."""
     from console.data.episodes import EpisodeWriter
 
     if masks not in MASK_SOURCES:
@@ -173,6 +194,8 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
         raise UserError(f"--ticks must be at least 1, got {ticks}")
     if not 0.0 <= perturb_rad <= MAX_PERTURB_RAD:
         raise UserError(f"--perturb must be between 0 and {MAX_PERTURB_RAD} rad, got {perturb_rad:g}")
+    if not 0.0 <= expert_weight <= 1.0:
+        raise UserError(f"--expert-weight must be between 0 and 1, got {expert_weight:g}")
     width = check_width(image_width)
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -183,15 +206,22 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
 
         model = RobotModel.load()
     world = DressingWorld(model)
+    driver = None
+    if policy is not None:
+        from console.evaluate import policy_factory
+
+        driver = policy_factory(policy, masks, model)()
     files = []
     for i, (cond, s) in enumerate(demo_conditions(count, seed)):
-        path = out / f"demo_{i:03d}_angle{int(cond.foot_angle_deg)}_seed{s}.h5"
-        meta = demo_meta(model, cond, s, masks, perturb_rad)
+        kind = "demo" if policy is None else "rollout"  # rollouts can share a folder with the demos
+        path = out / f"{kind}_{i:03d}_angle{int(cond.foot_angle_deg)}_seed{s}.h5"
+        meta = demo_meta(model, cond, s, masks, perturb_rad, policy, expert_weight)
         segmented = None if masks == "oracle" else SegmentedMasks(masks, segmenter_factory)
         judge = Judge(ticks)
         writer = EpisodeWriter(path, meta)
         try:
-            for frame, step in demo_frames(model, world, cond, s, ticks, width, segmented, perturb_rad):
+            for frame, step in demo_frames(model, world, cond, s, ticks, width, segmented, perturb_rad, driver,
+                                           expert_weight):
                 writer.append(frame)
                 judge.observe(step)
             result = judge.result()
@@ -217,5 +247,6 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
 
 def run_cli(args) -> int:
     write_demos(Path(args.out), int(args.count), int(args.seed), int(args.image_size), int(args.ticks),
-                masks=args.masks, perturb_rad=float(args.perturb))
+                masks=args.masks, perturb_rad=float(args.perturb), policy=args.policy,
+                expert_weight=float(args.expert_weight))
     return 0

@@ -225,14 +225,18 @@ def peak_rss_mb() -> float:
 
 
 def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_config: TrainConfig | None = None,
-          resume: bool = False, progress: bool = True, preset: str = "") -> TrainResult:
+          resume: bool = False, progress: bool = True, preset: str = "", init: Checkpoint | None = None) -> TrainResult:
     """Train on ``dataset`` and keep the best held-out model at ``out``.
 
     ``<out>.resume`` holds the latest weights, optimizer, RNG and epoch (atomically rewritten every
     ``resume_every_s`` and after the last epoch); ``resume=True`` continues from it, also to extend a
-    finished run with more epochs.
+    finished run with more epochs. ``init`` starts from a trained checkpoint's weights and normaliser
+    (its config replaces ``config``; the keypoint weight starts full): fine-tuning on aggregated
+    labelled rollouts (console/demos.py) costs a fraction of a run from scratch.
     """
     tc = train_config or TrainConfig()
+    if init is not None:
+        config, tc = init.config, replace(tc, keypoint_warmup_epochs=0)
     out = Path(out)
     torch.set_num_threads(max(1, tc.threads))
     torch.manual_seed(tc.seed)
@@ -242,18 +246,20 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
     fit = {n: getattr(train_set, n) for n in VECTORS}
     if output != "absolute":
         fit["angle_delta"] = train_set.angle_delta(train_set.next_angle_target(tc.angle_target, horizon))
-    norm = Normalizer.fit(fit)
+    norm = init.normalizer if init is not None else Normalizer.fit(fit)
     train_data = to_tensors(train_set.normalized(norm, tc.angle_target, output, horizon))
     held_data = (to_tensors(dataset.subset(held_idx).normalized(norm, tc.angle_target, output, horizon))
                  if held_idx else None)
     model = PolicyModel(config)
+    if init is not None:
+        model.load_state_dict(init.state_dict)
     opt = torch.optim.Adam(model.parameters(), lr=tc.lr, eps=tc.eps)
     rng = np.random.default_rng(tc.seed)
     gen = torch.Generator().manual_seed(tc.seed)
     start, best_loss, best_epoch, history = 0, math.inf, -1, []
     rpath = resume_path(out)
     identity = {"config": config.to_dict(), "train_config": asdict(tc), "episodes": list(dataset.names),
-                "steps": dataset.num_steps}
+                "steps": dataset.num_steps, "init": str(init.path) if init is not None else None}
     if resume:
         if not rpath.is_file():
             raise UserError(f"nothing to resume: {rpath} does not exist")
@@ -282,6 +288,7 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
         return Checkpoint(config, norm, model.state_dict(), summary, {
             "preset": preset, "train_config": asdict(tc), "epoch": epoch, "epochs": tc.epochs,
             "held_out_loss": loss, "held_out_terms": held, "parameters": count_parameters(model),
+            "init": identity["init"],
             "augmentation": asdict(tc.augmentation) | {"images": kind}})
 
     t_start = last_resume_save = time.perf_counter()
@@ -378,9 +385,16 @@ def run_cli(args) -> int:
 
 def train_from_args(args) -> TrainResult:
     """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]
-    [--no-augment] [--candidate-every K]`` (closed-loop selection is added above, in console/selection.py)."""
+    [--no-augment] [--candidate-every K] [--init CKPT]`` (closed-loop selection is added above, in
+    console/selection.py)."""
     cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
                              args.candidate_every, args.angle_output)
+    init = None
+    if getattr(args, "init", None):
+        from console.policy.checkpoint import load_checkpoint, resolve_checkpoint
+
+        init = load_checkpoint(resolve_checkpoint(args.init))
+        cfg = init.config
     dataset = load_demos(args.demos, cfg)
     aug = tc.augmentation
     print(f"training {args.preset}/{cfg.variant} ({cfg.angle_output} angles) on {dataset.num_episodes} episodes x {dataset.num_steps} steps "
@@ -390,7 +404,10 @@ def train_from_args(args) -> TrainResult:
     if dataset.skipped:
         print(f"skipped {len(dataset.skipped)} unfinished or corrupted episode(s): {', '.join(dataset.skipped)}",
               file=sys.stderr)
-    res = train(cfg, dataset, args.out, tc, resume=args.resume, preset=args.preset)
+    if init is not None:
+        print(f"starting from {init.path} (its {cfg.variant} network, {cfg.angle_output} angles, and normaliser)",
+              file=sys.stderr)
+    res = train(cfg, dataset, args.out, tc, resume=args.resume, preset=args.preset, init=init)
     print(f"best held-out loss {res.best_loss:.5f} at epoch {res.best_epoch}; {res.wall_s / 60:.1f} min, "
           f"peak RSS {res.peak_rss_mb:.0f} MB; checkpoint {res.checkpoint}"
           + (f"; {len(res.candidates)} candidates in {candidates_dir(res.checkpoint)}" if res.candidates else ""))

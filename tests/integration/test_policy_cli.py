@@ -60,3 +60,45 @@ def test_train_command_bad_demos_folder_is_exit_2(tmp_path, capsys, setup, messa
     rc = main(["train", "--demos", str(demos), "--out", str(tmp_path / "p.pt"), "--preset", "tiny"])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and message in err and len(err.splitlines()) == 1
+
+
+def test_train_from_a_checkpoint_keeps_its_weights_network_and_normaliser(tmp_path, capsys):
+    """--init fine-tunes: the run starts from the given weights and keeps the normaliser they were trained
+    under (fitted on other data, it would differ); with a zero learning rate nothing moves at all."""
+    from dataclasses import replace
+
+    from console.policy.data import load_demos
+    from console.policy.train import PRESETS, train
+
+    write_demos(tmp_path / "a")
+    first = tmp_path / "first.pt"
+    assert main(["train", "--demos", str(tmp_path / "a"), "--out", str(first), "--preset", "tiny",
+                 "--epochs", "1", "--variant", "no_sknet"]) == 0
+    init = load_checkpoint(first)
+    other = tmp_path / "b"
+    eps = synthetic_episodes(3, 8, 24, 32, seed=9)
+    for i, ep in enumerate(eps):
+        meta = EpisodeMeta(kind="demo", joint_names=[f"j{j}" for j in range(14)], foot_length_cm=19.0,
+                           foot_angle_deg=30.0 + 10 * i, source="expert", seed=i)
+        with EpisodeWriter(other / f"rollout_{i:02d}.h5", meta) as w:
+            for t in range(8):
+                w.append(EpisodeFrame(t=0.05 * t, rgb=ep["rgb"][t], masks=ep["masks"][t], depth=ep["depth"][t],
+                                      q=ep["q"][t] + 0.3, tau=ep["tau"][t], tactile=ep["tactile"][t],
+                                      command=ep["q"][t] + 0.3, q_all=ep["q"][t], phase=0, mode="REPLAY"))
+    frozen = replace(PRESETS["tiny"][1], epochs=1, lr=0.0)
+    res = train(init.config, load_demos(other, init.config), tmp_path / "frozen.pt", frozen, progress=False, init=init)
+    ck = load_checkpoint(res.checkpoint)
+    assert ck.normalizer.to_dict() == init.normalizer.to_dict() and ck.config == init.config
+    assert all(torch.equal(ck.state_dict[k], v) for k, v in init.state_dict.items())
+    assert ck.train_summary["init"] == str(first)
+    # the command line: the network is the checkpoint's (no_sknet) whatever --variant says, and it learns
+    tuned = tmp_path / "tuned.pt"
+    assert main(["train", "--demos", str(other), "--out", str(tuned), "--preset", "tiny", "--epochs", "1",
+                 "--init", str(first)]) == 0
+    assert "starting from" in capsys.readouterr().err
+    ck = load_checkpoint(tuned)
+    assert ck.variant == "no_sknet" and ck.normalizer.to_dict() == init.normalizer.to_dict()
+    assert any(not torch.equal(ck.state_dict[k], v) for k, v in init.state_dict.items())
+    assert main(["train", "--demos", str(other), "--out", str(tmp_path / "x.pt"), "--preset", "tiny",
+                 "--init", str(tmp_path / "missing.pt")]) == 2
+    assert "does not exist" in capsys.readouterr().err and not (tmp_path / "x.pt").exists()

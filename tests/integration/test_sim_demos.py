@@ -106,3 +106,38 @@ def test_perturbed_demos_execute_noisy_commands_but_record_the_experts_own(tmp_p
     assert "0.01 rad joint noise" in meta["notes"]
     assert main(["demos", "--count", "1", "--out", str(tmp_path / "bad"), "--perturb", "0.5"]) == 2
     assert "--perturb" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+
+
+def test_labelled_rollouts_execute_the_policy_blend_and_record_the_experts_command(tmp_path, capsys):
+    """DAgger: a policy drives the arms (blended with the expert), the label is the expert's command.
+    Through the gather (its first 25 ticks, a joint-space blend) the expert reads neither the arm nor the
+    foot, so its labels match a plain demo's tick for tick while the arm goes where the blend sends it;
+    later they answer the state the blend made. At expert weight 1 it is the plain demo."""
+    from console.sim.expert import GATHER_TICKS
+    from tests.integration.test_policy_cli import write_demos as write_synthetic
+
+    write_synthetic(tmp_path / "synthetic")  # any 14-joint data: the checkpoint only has to run
+    ckpt = tmp_path / "tiny.pt"
+    assert main(["train", "--demos", str(tmp_path / "synthetic"), "--out", str(ckpt), "--preset", "tiny",
+                 "--epochs", "1"]) == 0
+
+    def frames(folder, *extra):
+        assert main(["demos", "--count", "1", "--out", str(folder), "--image-size", "64", "--ticks", "40",
+                     "--masks", "oracle", *extra]) == 0
+        path = next(folder.glob("*.h5"))
+        with h5py.File(path) as f:
+            return path.name, f["frames"]["q"][:], f["frames"]["command"][:], json.loads(f.attrs["meta"])
+
+    _, q0, c0, _ = frames(tmp_path / "plain")
+    name, q1, c1, meta = frames(tmp_path / "rollout", "--policy", str(ckpt), "--expert-weight", "0.5")
+    assert name.startswith("rollout_") and meta["source"] == "expert-labelled policy"
+    assert "tiny.pt blended with the expert at weight 0.5" in meta["notes"]
+    gather = int(GATHER_TICKS * 0.9)  # the expert's timing noise is at most 10 %
+    assert np.array_equal(c1[:gather], c0[:gather])  # the labels: the expert's own commands
+    assert np.abs(q1[1:gather] - q0[1:gather]).max() > 0.05  # the arm went where the blend sent it
+    _, q2, c2, _ = frames(tmp_path / "expert_only", "--policy", str(ckpt), "--expert-weight", "1")
+    assert np.array_equal(q2, q0) and np.array_equal(c2, c0)
+    capsys.readouterr()
+    assert main(["demos", "--count", "1", "--out", str(tmp_path / "bad"), "--policy", str(ckpt),
+                 "--expert-weight", "1.5"]) == 2
+    assert "--expert-weight" in capsys.readouterr().err and not (tmp_path / "bad").exists()
