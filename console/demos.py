@@ -128,19 +128,23 @@ def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: in
     Masks from ``segmented`` (a fresh one per demo), else the oracle's. ``perturb_rad`` > 0 executes
     each command with a ``CommandPerturbation`` of that std on the arm joints (the label stays clean).
     ``driver`` (a controller: ``reset(condition, seed)``, ``act(observation)``) makes it a labelled
-    rollout: the arms execute ``expert_weight`` x the expert's command + the rest x the driver's."""
+    rollout: the arms execute ``expert_weight`` x the expert's command + the rest x the driver's, and
+    the label is the expert's command limited to one tick's reach from the measured arm."""
     step = world.reset(condition, seed)
     expert = ScriptedExpert(model, condition, seed)
     arm = model.arm_indices
     perturb = CommandPerturbation(len(arm), perturb_rad, seed) if perturb_rad > 0 else None
     if driver is not None:
         driver.reset(condition, seed)
+        reach = model.velocity_limit * world.dt
     for tick in range(ticks):
         obs = observe(world, step, image_width)
         command = expert.act(step)
         executed = np.array(command, dtype=float)
         if driver is not None:
             executed[arm] += (1.0 - expert_weight) * (np.asarray(driver.act(obs), dtype=float)[arm] - executed[arm])
+            # the label asks for no more than the arm can do in a tick: a lagging arm is told to hurry, not to jump
+            command = step.q + np.clip(np.asarray(command) - step.q, -reach, reach)
         if segmented is None:
             masks = np.stack([obs.object_ids == ObjectId.SOCK, obs.object_ids == ObjectId.FOOT])
         else:

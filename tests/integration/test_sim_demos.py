@@ -108,11 +108,12 @@ def test_perturbed_demos_execute_noisy_commands_but_record_the_experts_own(tmp_p
     assert "--perturb" in capsys.readouterr().err and not (tmp_path / "bad").exists()
 
 
-def test_labelled_rollouts_execute_the_policy_blend_and_record_the_experts_command(tmp_path, capsys):
+def test_labelled_rollouts_execute_the_policy_blend_and_record_the_experts_command(tmp_path, capsys, robot_model):
     """DAgger: a policy drives the arms (blended with the expert), the label is the expert's command.
     Through the gather (its first 25 ticks, a joint-space blend) the expert reads neither the arm nor the
-    foot, so its labels match a plain demo's tick for tick while the arm goes where the blend sends it;
-    later they answer the state the blend made. At expert weight 1 it is the plain demo."""
+    foot, so its labels are a plain demo's commands (limited to what the arm can reach in a tick) while
+    the arm goes where the blend sends it; later they answer the state the blend made. At expert weight
+    1 it is the plain demo."""
     from console.sim.expert import GATHER_TICKS
     from tests.integration.test_policy_cli import write_demos as write_synthetic
 
@@ -133,10 +134,12 @@ def test_labelled_rollouts_execute_the_policy_blend_and_record_the_experts_comma
     assert name.startswith("rollout_") and meta["source"] == "expert-labelled policy"
     assert "tiny.pt blended with the expert at weight 0.5" in meta["notes"]
     gather = int(GATHER_TICKS * 0.9)  # the expert's timing noise is at most 10 %
-    assert np.array_equal(c1[:gather], c0[:gather])  # the labels: the expert's own commands
+    reach = robot_model.velocity_limit[robot_model.arm_indices] * 0.05
+    # the labels: the expert's own commands, limited to a tick's reach from where the arm is
+    assert np.allclose(c1[:gather], q1[:gather] + np.clip(c0[:gather] - q1[:gather], -reach, reach), atol=1e-5)
     assert np.abs(q1[1:gather] - q0[1:gather]).max() > 0.05  # the arm went where the blend sent it
     _, q2, c2, _ = frames(tmp_path / "expert_only", "--policy", str(ckpt), "--expert-weight", "1")
-    assert np.array_equal(q2, q0) and np.array_equal(c2, c0)
+    assert np.array_equal(q2, q0) and np.abs(c2 - c0).max() < 1e-3  # the expert rarely asks for more than a tick
     capsys.readouterr()
     assert main(["demos", "--count", "1", "--out", str(tmp_path / "bad"), "--policy", str(ckpt),
                  "--expert-weight", "1.5"]) == 2
