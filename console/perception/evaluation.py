@@ -76,15 +76,23 @@ def auto_prompt(segmenter: Segmenter, rgb: np.ndarray, truth: np.ndarray, max_po
         pred = segmenter.set_prompts(rgb, prompts).masks
 
 
+ACCEPT_IOU = 0.7  # an operator keeps a click whose mask covers the object this well, else clicks again
+
+
 def click_new_objects(make: Callable[[], Segmenter], rgb: np.ndarray, truth: np.ndarray,
-                      prompts: PromptSet | None, min_prompt_px: float = 40.0) -> PromptSet | None:
+                      prompts: PromptSet | None, min_prompt_px: float = 40.0,
+                      accept_iou: float = ACCEPT_IOU) -> PromptSet | None:
     """The prompt set after an operator clicks, on this frame, every object that has come into clear
     view (at least ``min_prompt_px`` px at 128 px width, scaled with the image area) and has no clicks
     yet; None when nothing new was clicked. ``auto_prompt`` chooses the new clicks on a fresh segmenter
-    from ``make``; objects clicked earlier keep their clicks (and keep tracking).
+    from ``make``; objects clicked earlier keep their clicks (and keep tracking). An object whose mask
+    from these clicks has an IoU under ``accept_iou`` is left unclicked, to be clicked again on the next
+    frame, as an operator who sees a wrong overlay would.
 
     In the sim the sock enters the camera's view only after a few ticks: clicking once on the first
-    frame would leave it without a prompt (an empty mask) for the whole episode.
+    frame would leave it without a prompt (an empty mask) for the whole episode. And the builtin
+    segmenter sometimes grows a click into a sliver of the object (measured: one demo in twelve kept a
+    foot mask of a sixth of the foot for all 210 ticks).
     """
     current = prompts if prompts is not None else PromptSet(rgb.shape[:2])
     need = min_prompt_px * (rgb.shape[1] / 128.0) ** 2
@@ -93,7 +101,10 @@ def click_new_objects(make: Callable[[], Segmenter], rgb: np.ndarray, truth: np.
         return None
     only = np.zeros_like(truth, bool)
     only[new] = truth[new]
-    clicked, _ = auto_prompt(make(), rgb, only)
+    clicked, masks = auto_prompt(make(), rgb, only)
+    new = [k for k in new if iou(masks[k], truth[k]) >= accept_iou]
+    if not new:
+        return None
     for k in new:
         for pt in clicked.get(OBJECTS[k]).points:
             current = current.add(OBJECTS[k], pt.u, pt.v, pt.positive)

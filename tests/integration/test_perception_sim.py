@@ -60,3 +60,32 @@ def test_pipeline_on_sim_frames_gives_masked_relative_inverse_depth(model):
         obj, bg = res.depth[(ids == 2) | (ids == 1)], res.depth[(ids == 0) & (depth > 0)]
         assert np.median(obj) > np.median(bg)
         np.testing.assert_array_equal(res.masked_depth, res.masks * res.depth[None])
+
+
+def test_an_operator_clicks_again_when_the_mask_misses_the_object(model):
+    """A real miss: on this trial's first frame the builtin segmenter grows the foot's clicks into a sliver
+    (IoU 0.15). The click is not kept, so the foot is clicked again on a later frame, until its mask
+    covers it; demos and builtin evaluations used to keep such a sliver for a whole episode."""
+    from console.perception.evaluation import click_new_objects, iou
+    from console.perception.segmenter import make_segmenter
+    from console.sim.evaluate import observe
+    from console.sim.scene import SceneCondition
+    from console.sim.world import DressingWorld
+
+    world = DressingWorld(model)
+    step = world.reset(SceneCondition(foot_length_cm=19.0, foot_angle_deg=30.0), 3)
+    make = lambda: make_segmenter("builtin")  # noqa: E731
+    obs = observe(world, step, 128)
+    truth = oracle_masks(obs.object_ids)
+    kept = click_new_objects(make, obs.rgb, truth, None, accept_iou=0.0)
+    assert iou(make().set_prompts(obs.rgb, kept).masks[1], truth[1]) < 0.3  # the sliver, had it been kept
+    assert click_new_objects(make, obs.rgb, truth, None) is None  # not kept: nothing clicked on this frame
+    for _ in range(30):  # the next frames: clicked once the mask it gives is right
+        step = world.step(step.q)
+        obs = observe(world, step, 128)
+        truth = oracle_masks(obs.object_ids)
+        prompts = click_new_objects(make, obs.rgb, truth, None)
+        if prompts is not None and not prompts.get("foot").empty:
+            break
+    assert prompts is not None and not prompts.get("foot").empty
+    assert iou(make().set_prompts(obs.rgb, prompts).masks[1], truth[1]) >= 0.7
