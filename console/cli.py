@@ -95,6 +95,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--angle-output", default=None, choices=["absolute", "delta", "hybrid"],
                    help="what the angle head predicts: the next angles, the step from the measured angle, or "
                    "both (default: the preset's)")
+    t.add_argument("--temperature", type=float, default=None, metavar="T",
+                   help="the spatial softmax's temperature (default: the preset's 1e-4, a near arg-max that passes "
+                   "almost no gradient to the attention; docs/policy.md)")
+    t.add_argument("--detach-keypoint-target", action="store_true",
+                   help="the keypoint term does not pull the encoder's keypoints toward the predicted ones")
     t.add_argument("--init", default=None, metavar="CKPT",
                    help="start from this checkpoint's weights, network and normaliser ('shipped' or a path): "
                    "fine-tune it, e.g. on demos plus labelled rollouts (demos --policy)")

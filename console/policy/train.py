@@ -57,6 +57,10 @@ class TrainConfig:
     eps: float = 1e-7
     weights: LossWeights = field(default_factory=LossWeights)
     keypoint_warmup_epochs: int = 1000  # S-curve of the keypoint weight, counted in epochs; 0 = none
+    # The keypoint term pulls the predicted keypoints toward the encoder's next ones and, unless detached,
+    # the encoder's toward the predictions: constant keypoints satisfy it best (docs/policy.md "The
+    # attention"). Detached, only the other terms shape the attention.
+    keypoint_target_detached: bool = False
     vector_noise: float = 0.1  # std of Gaussian noise on normalised vector inputs (targets stay clean)
     force_noise: float | None = None  # the std on the torque and tactile inputs alone (None: vector_noise)
     image_noise: float = 0.02
@@ -149,7 +153,7 @@ def weighted(terms: dict, w: LossWeights, keypoint_scale: float) -> torch.Tensor
 
 
 def window_loss(model: PolicyModel, inputs: dict, clean: dict, t0: int, t1: int, state, weights: LossWeights,
-                keypoint_scale: float):
+                keypoint_scale: float, detach_keypoint_target: bool = False):
     """Loss of one window: steps t0 .. t1-1 on (noisy) ``inputs`` against ``clean`` targets t0+1 .. t1
     (``clean["angle_target"]``, when present, replaces the angle target).
 
@@ -159,7 +163,7 @@ def window_loss(model: PolicyModel, inputs: dict, clean: dict, t0: int, t1: int,
     targets = {k: v[:, t0 + 1 : t1 + 1] for k, v in clean.items()}
     if "angle_target" in targets:
         targets["angle"] = targets.pop("angle_target")
-    terms = loss_terms(pred, enc, targets)
+    terms = loss_terms(pred, enc, targets, detach_keypoint_target)
     return weighted(terms, weights, keypoint_scale), terms, state
 
 
@@ -306,7 +310,8 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
             inputs = noisy(clean, tc, gen, kind)
             state = None
             for t0, t1 in window_bounds(steps, tc.window, int(rng.integers(1, max(tc.window, 1) + 1))):
-                loss, terms, state = window_loss(model, inputs, clean, t0, t1, state, tc.weights, kp_scale)
+                loss, terms, state = window_loss(model, inputs, clean, t0, t1, state, tc.weights, kp_scale,
+                                                 tc.keypoint_target_detached)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 if tc.clip_grad > 0:
@@ -385,14 +390,23 @@ def run_cli(args) -> int:
 
 def train_from_args(args) -> TrainResult:
     """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]
-    [--no-augment] [--candidate-every K] [--init CKPT]`` (closed-loop selection is added above, in
-    console/selection.py)."""
+    [--no-augment] [--candidate-every K] [--init CKPT] [--temperature T] [--detach-keypoint-target]``
+    (closed-loop selection is added above, in console/selection.py)."""
     cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
                              args.candidate_every, args.angle_output)
+    temperature = getattr(args, "temperature", None)
+    if temperature is not None:
+        if not temperature > 0:
+            raise UserError(f"--temperature must be above 0, got {temperature:g}")
+        cfg = replace(cfg, temperature=float(temperature))
+    if getattr(args, "detach_keypoint_target", False):
+        tc = replace(tc, keypoint_target_detached=True)
     init = None
     if getattr(args, "init", None):
         from console.policy.checkpoint import load_checkpoint, resolve_checkpoint
 
+        if temperature is not None:
+            raise UserError("--temperature belongs to the network: with --init the checkpoint's own is kept")
         init = load_checkpoint(resolve_checkpoint(args.init))
         cfg = init.config
     dataset = load_demos(args.demos, cfg)

@@ -102,3 +102,19 @@ def test_train_from_a_checkpoint_keeps_its_weights_network_and_normaliser(tmp_pa
     assert main(["train", "--demos", str(other), "--out", str(tmp_path / "x.pt"), "--preset", "tiny",
                  "--init", str(tmp_path / "missing.pt")]) == 2
     assert "does not exist" in capsys.readouterr().err and not (tmp_path / "x.pt").exists()
+
+
+def test_train_sets_the_attention_temperature_and_detaches_the_keypoint_target(tmp_path, capsys):
+    write_demos(tmp_path / "demos")
+    out = tmp_path / "soft.pt"
+    assert main(["train", "--demos", str(tmp_path / "demos"), "--out", str(out), "--preset", "tiny", "--epochs", "1",
+                 "--temperature", "0.001", "--detach-keypoint-target"]) == 0
+    ck = load_checkpoint(out)
+    assert ck.config.temperature == 0.001 and ck.train_summary["train_config"]["keypoint_target_detached"] is True
+    assert main(["train", "--demos", str(tmp_path / "demos"), "--out", str(tmp_path / "x.pt"), "--preset", "tiny",
+                 "--temperature", "0"]) == 2
+    assert "--temperature must be above 0" in capsys.readouterr().err
+    assert main(["train", "--demos", str(tmp_path / "demos"), "--out", str(tmp_path / "y.pt"), "--preset", "tiny",
+                 "--temperature", "0.01", "--init", str(out)]) == 2
+    assert "--init" in capsys.readouterr().err
+    assert not (tmp_path / "x.pt").exists() and not (tmp_path / "y.pt").exists()

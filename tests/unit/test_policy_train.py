@@ -67,6 +67,24 @@ def test_loss_compares_prediction_at_t_with_target_at_t_plus_one_with_the_paper_
     assert model.encoders[0].position[0].weight.grad.abs().sum() > 0
 
 
+def test_a_detached_keypoint_target_no_longer_pulls_the_encoder_toward_the_prediction():
+    """With the keypoint head silenced, the predicted keypoints do not depend on the encoder: the keypoint
+    term's gradient on the encoder is then only the pull of its target, which detaching removes."""
+    torch.manual_seed(0)
+    model = PolicyModel(CFG)
+    torch.nn.init.zeros_(model.heads[0][0].weight)
+    data = tensors(tiny_dataset())
+    t = data["images"].shape[1]
+    only_keypoints = LossWeights(image=0.0, angle=0.0, torque=0.0, tactile=0.0, keypoint=1.0)
+    grads = {}
+    for detached in (False, True):
+        model.zero_grad()
+        total, _, _ = window_loss(model, data, data, 0, t - 1, None, only_keypoints, 1.0, detached)
+        total.backward()
+        grads[detached] = model.encoders[1].position[0].weight.grad.abs().sum().item()
+    assert grads[False] > 0 and grads[True] == 0
+
+
 def test_windows_carry_the_state_so_predictions_match_one_long_window():
     torch.manual_seed(0)
     model = PolicyModel(CFG)
