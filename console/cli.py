@@ -96,8 +96,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="what the angle head predicts: the next angles, the step from the measured angle, or "
                    "both (default: the preset's)")
     t.add_argument("--temperature", type=float, default=None, metavar="T",
-                   help="the spatial softmax's temperature (default: the preset's 1e-4, a near arg-max that passes "
-                   "almost no gradient to the attention; docs/policy.md)")
+                   help="the spatial softmax's temperature (default: the preset's 1e-4, at which a new network's "
+                   "attention puts 0.99 of each map on one cell: a near arg-max; docs/policy.md)")
     t.add_argument("--detach-keypoint-target", action="store_true",
                    help="the keypoint term does not pull the encoder's keypoints toward the predicted ones")
     t.add_argument("--init", default=None, metavar="CKPT",

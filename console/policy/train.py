@@ -58,8 +58,9 @@ class TrainConfig:
     weights: LossWeights = field(default_factory=LossWeights)
     keypoint_warmup_epochs: int = 1000  # S-curve of the keypoint weight, counted in epochs; 0 = none
     # The keypoint term pulls the predicted keypoints toward the encoder's next ones and, unless detached,
-    # the encoder's toward the predictions: constant keypoints satisfy it best (docs/policy.md "The
-    # attention"). Detached, only the other terms shape the attention.
+    # the encoder's toward the predictions: constant keypoints satisfy it best (a soft attention collapsed
+    # to the map's centre, docs/policy.md "What the camera gives the network"). Detached, only the other
+    # terms shape the attention.
     keypoint_target_detached: bool = False
     vector_noise: float = 0.1  # std of Gaussian noise on normalised vector inputs (targets stay clean)
     force_noise: float | None = None  # the std on the torque and tactile inputs alone (None: vector_noise)
