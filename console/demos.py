@@ -31,7 +31,7 @@ import numpy as np
 
 from console.data.frame import EpisodeFrame, EpisodeMeta
 from console.errors import UserError
-from console.perception.evaluation import click_new_objects
+from console.perception.evaluation import ACCEPT_IOU, click_new_objects
 from console.perception.oracle import oracle_masks
 from console.perception.segmenter import Segmenter, make_segmenter
 from console.robot.state import OBJECTS, ObjectId
@@ -89,7 +89,8 @@ class SegmentedMasks:
         """Every object was clicked at some tick, else the demo is a failure (no mask to learn from)."""
         missing = [obj for obj in OBJECTS if obj not in self.prompt_ticks]
         if missing:
-            raise DemoSegmentationError(f"{', '.join(missing)} never came into clear view: nothing to click")
+            raise DemoSegmentationError(f"{', '.join(missing)} never came into clear view with a mask worth keeping "
+                                        f"(IoU >= {ACCEPT_IOU} against the truth): nothing was clicked")
 
 
 def demo_conditions(count: int, seed: int = 0) -> list[tuple[SceneCondition, int]]:

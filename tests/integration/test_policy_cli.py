@@ -14,16 +14,18 @@ from console.policy.runner import PolicyObservation, PolicyRunner
 torch.set_num_threads(1)
 
 
-def write_demos(folder, count=3, steps=8):
-    eps = synthetic_episodes(count, steps, 24, 32, seed=2)
+def write_demos(folder, count=3, steps=8, seed=2, prefix="demo", angle_offset=0.0):
+    """Synthetic episodes as demo files; ``angle_offset`` (rad) moves every angle and command."""
+    eps = synthetic_episodes(count, steps, 24, 32, seed=seed)
     for i, ep in enumerate(eps):
         meta = EpisodeMeta(kind="demo", joint_names=[f"j{j}" for j in range(14)], foot_length_cm=19.0,
                            foot_angle_deg=30.0 + 10 * i, source="expert", seed=i)
-        with EpisodeWriter(folder / f"demo_{i:02d}.h5", meta) as w:
+        q = ep["q"] + angle_offset
+        with EpisodeWriter(folder / f"{prefix}_{i:02d}.h5", meta) as w:
             for t in range(steps):
                 w.append(EpisodeFrame(t=0.05 * t, rgb=ep["rgb"][t], masks=ep["masks"][t], depth=ep["depth"][t],
-                                      q=ep["q"][t], tau=ep["tau"][t], tactile=ep["tactile"][t],
-                                      command=ep["q"][t], q_all=ep["q"][t], phase=0, mode="REPLAY"))
+                                      q=q[t], tau=ep["tau"][t], tactile=ep["tactile"][t],
+                                      command=q[t], q_all=ep["q"][t], phase=0, mode="REPLAY"))
     return eps
 
 
@@ -76,15 +78,7 @@ def test_train_from_a_checkpoint_keeps_its_weights_network_and_normaliser(tmp_pa
                  "--epochs", "1", "--variant", "no_sknet"]) == 0
     init = load_checkpoint(first)
     other = tmp_path / "b"
-    eps = synthetic_episodes(3, 8, 24, 32, seed=9)
-    for i, ep in enumerate(eps):
-        meta = EpisodeMeta(kind="demo", joint_names=[f"j{j}" for j in range(14)], foot_length_cm=19.0,
-                           foot_angle_deg=30.0 + 10 * i, source="expert", seed=i)
-        with EpisodeWriter(other / f"rollout_{i:02d}.h5", meta) as w:
-            for t in range(8):
-                w.append(EpisodeFrame(t=0.05 * t, rgb=ep["rgb"][t], masks=ep["masks"][t], depth=ep["depth"][t],
-                                      q=ep["q"][t] + 0.3, tau=ep["tau"][t], tactile=ep["tactile"][t],
-                                      command=ep["q"][t] + 0.3, q_all=ep["q"][t], phase=0, mode="REPLAY"))
+    write_demos(other, seed=9, prefix="rollout", angle_offset=0.3)  # other data: its own fit would differ
     frozen = replace(PRESETS["tiny"][1], epochs=1, lr=0.0)
     res = train(init.config, load_demos(other, init.config), tmp_path / "frozen.pt", frozen, progress=False, init=init)
     ck = load_checkpoint(res.checkpoint)

@@ -81,6 +81,24 @@ def test_a_segmenter_failure_mid_demo_writes_nothing_of_that_demo(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["demo_000_angle30_seed0.h5"]
 
 
+class BlindBuiltin(BuiltinSegmenter):
+    """The real segmenter, except that its clicked masks never cover anything."""
+
+    def set_prompts(self, frame_rgb, prompts, truth=None):
+        out = super().set_prompts(frame_rgb, prompts, truth)
+        out.masks[:] = False
+        return out
+
+
+def test_a_demo_whose_clicks_never_give_a_mask_worth_keeping_is_not_written(tmp_path):
+    with pytest.raises(UserError) as err:
+        write_demos(tmp_path / "demos", 1, image_width=64, ticks=12, masks="builtin", progress=None,
+                    segmenter_factory=BlindBuiltin)
+    msg = str(err.value)
+    assert "never came into clear view with a mask worth keeping (IoU >= 0.7" in msg and "\n" not in msg
+    assert list((tmp_path / "demos").iterdir()) == []
+
+
 def test_demos_cli_rejects_unknown_masks(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["demos", "--count", "1", "--out", str(tmp_path / "d"), "--masks", "sam3"])
