@@ -44,6 +44,10 @@ class PolicyConfig:
     # The angle head predicts the target ``angle_horizon`` ticks ahead; online the arm is sent 1/horizon of
     # the way there each tick, so a head error of e moves the arm by e/horizon (1: the paper's next step).
     angle_horizon: int = 1
+    # One more keypoint per object, not learned: the mask's centre (x, y) and its mean masked depth (z), the
+    # spatial softmax with equal logits over the mask. It gives the LSTM where each object is from the first
+    # epoch, while the learned keypoints still train (docs/policy.md "The mask's centre as a keypoint").
+    mask_centroid: bool = False
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
@@ -52,6 +56,8 @@ class PolicyConfig:
             raise ValueError(f"angle_horizon must be at least 1 tick, got {self.angle_horizon}")
         if self.angle_output not in ANGLE_OUTPUTS:
             raise ValueError(f"unknown angle output {self.angle_output!r}; choose one of {', '.join(ANGLE_OUTPUTS)}")
+        if self.mask_centroid and self.variant == "no_sam_dam":
+            raise ValueError("mask_centroid needs masks: the no_sam_dam variant has none")
         if self.image_size < 2 * CROP + 2:
             raise ValueError(f"image_size {self.image_size} is too small (needs > {2 * CROP + 1})")
 
@@ -82,7 +88,12 @@ class PolicyConfig:
     @property
     def keypoint_dim(self) -> int:
         """Length of the flattened keypoint vector: objects x k x (x, y, z)."""
-        return self.num_objects * self.keypoints * 3
+        return self.num_objects * self.points_per_object * 3
+
+    @property
+    def points_per_object(self) -> int:
+        """Keypoints per object the LSTM reads: the k learned ones, then the mask's centre if enabled."""
+        return self.keypoints + (1 if self.mask_centroid else 0)
 
     def to_dict(self) -> dict:
         return asdict(self)

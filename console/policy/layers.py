@@ -62,6 +62,21 @@ class DepthSpatialSoftmax(nn.Module):
         return torch.stack((x, y, z), dim=-1), att.reshape(b, k, sh, sw)
 
 
+def mask_centroid(image: Tensor, crop: int = CROP) -> Tensor:
+    """image (B, H, W) masked depth -> (B, 1, 3): the centre (x, y) of the pixels above 0, in the attention
+    map's coordinates (pixel c is map cell c - crop), and their mean value; an empty mask gives (0.5, 0.5, 0)."""
+    b, h, w = image.shape
+    mask = (image > 0).to(image.dtype).reshape(b, h * w)
+    cols = (torch.arange(w, device=image.device, dtype=image.dtype) - crop) / (w - 2 * crop - 1)
+    rows = (torch.arange(h, device=image.device, dtype=image.dtype) - crop) / (h - 2 * crop - 1)
+    n = mask.sum(-1)
+    eps = 1e-6
+    x = (mask @ cols.repeat(h) + 0.5 * eps) / (n + eps)
+    y = (mask @ rows.repeat_interleave(w) + 0.5 * eps) / (n + eps)
+    z = (mask * image.reshape(b, h * w)).sum(-1) / (n + eps)
+    return torch.stack((x, y, z), dim=-1).unsqueeze(1)
+
+
 def keypoint_heatmap(xy: Tensor, sh: int, sw: int, sigma2: float = 0.1) -> Tensor:
     """Inverse spatial softmax: exp(-d^2 / sigma2) around each (x, y) in normalised units.
 

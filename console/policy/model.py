@@ -25,6 +25,7 @@ from console.policy.layers import (
     ObjectAttentionEncoder,
     SKVector,
     lrelu,
+    mask_centroid,
 )
 
 
@@ -94,12 +95,15 @@ class PolicyModel(nn.Module):
         return self.lstm.zero_state(batch)
 
     def attend(self, images: Tensor) -> tuple[Tensor, Tensor]:
-        """images (N, O, C, H, W) -> keypoints (N, O, k, 3), attention maps (N, O, k, S, S)."""
+        """images (N, O, C, H, W) -> keypoints (N, O, k', 3), attention maps (N, O, k, S, S); k' = k, plus
+        the mask's centre with ``mask_centroid``."""
         z_from_image = self.config.variant != "no_sam_dam"
         pts, atts = [], []
         for o, enc in enumerate(self.encoders):
             img = images[:, o]
             p, a = self.softmax(enc.position(img), img[:, 0] if z_from_image else None)
+            if self.config.mask_centroid:
+                p = torch.cat((p, mask_centroid(img[:, 0])), 1)
             pts.append(p)
             atts.append(a)
         return torch.stack(pts, 1), torch.stack(atts, 1)
@@ -118,11 +122,12 @@ class PolicyModel(nn.Module):
         """Bottom hidden states (N, hidden) per modality -> next keypoints (N, O, k, 3), angle, torque, tactile."""
         kp, angle, torque, tactile = (head(h) for head, h in zip(self.heads, hs, strict=True))
         cfg = self.config
-        return kp.view(-1, cfg.num_objects, cfg.keypoints, 3), angle, torque, tactile
+        return kp.view(-1, cfg.num_objects, cfg.points_per_object, 3), angle, torque, tactile
 
     def decode(self, feats: list[Tensor], dec_pts: Tensor) -> Tensor:
         """Features per object (N, k, S, S) and predicted keypoints (N, O, k, 3) -> next images (N, O, C, H, W)."""
-        return torch.stack([dec(f, dec_pts[:, o, :, :2])
+        k = self.config.keypoints  # the learned ones: the mask's centre has no feature map
+        return torch.stack([dec(f, dec_pts[:, o, :k, :2])
                             for o, (dec, f) in enumerate(zip(self.decoders, feats, strict=True))], 1)
 
     def step(self, x: StepInput, state: tuple | None = None, decode_images: bool = True) -> StepOutput:

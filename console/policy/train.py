@@ -65,6 +65,11 @@ class TrainConfig:
     vector_noise: float = 0.1  # std of Gaussian noise on normalised vector inputs (targets stay clean)
     force_noise: float | None = None  # the std on the torque and tactile inputs alone (None: vector_noise)
     image_noise: float = 0.02
+    # Teacher-forced, the recorded angles already say which demo this is, and the network learned to
+    # extrapolate them instead of reading the camera (docs/policy.md "The angle input's shortcut"). The angle
+    # input is pulled toward another episode's by a fraction drawn from U(0, angle_mix) per episode and
+    # batch; targets stay this episode's.
+    angle_mix: float = 0.0
     held_out: int = 2  # episodes kept out for checkpoint selection
     clip_grad: float = 1.0  # max gradient norm; 0 = none
     # "measured" (the paper: the angle at t + 1) or "command" (the target sent at t). Joint 7 is compliant
@@ -182,6 +187,11 @@ def noisy(data: dict, cfg: TrainConfig, gen: torch.Generator, images: str = "mas
     """Augmentation and noise on the network's inputs (images and vectors); anything else (targets)
     passes through. ``images``: "masked_depth", "mask" (no depth noise) or "rgb" (no augmentation)."""
     out = dict(data)
+    b = data["angle"].shape[0]
+    if cfg.angle_mix > 0 and b > 1:
+        shift = int(torch.randint(1, b, (1,), generator=gen))  # another episode for every episode
+        lam = cfg.angle_mix * torch.rand(b, *([1] * (data["angle"].dim() - 1)), generator=gen)
+        out["angle"] = data["angle"] + lam * (torch.roll(data["angle"], shift, 0) - data["angle"])
     if images != "rgb":
         out["images"] = augment_images(data["images"], cfg.augmentation, gen, masked_depth=images == "masked_depth")
     for name in ("images", *VECTORS):

@@ -11,6 +11,7 @@ from console.policy.layers import (
     HierarchicalLSTM,
     SKVector,
     keypoint_heatmap,
+    mask_centroid,
 )
 
 torch.set_num_threads(1)
@@ -41,6 +42,18 @@ def test_z_reads_depth_three_pixels_inside():
     pts, _ = DepthSpatialSoftmax(1e-4)(one_hot_logits(3, sh, sw, cells), depth)
     for i, (r, c) in enumerate(cells):
         assert pts[0, i, 2].item() == pytest.approx(depth[0, r + 3, c + 3].item(), abs=1e-6)
+
+
+def test_mask_centroid_is_the_masks_centre_in_map_cells_and_its_mean_depth():
+    image = torch.zeros(2, 16, 16)  # map side 10: pixel c is cell c - 3
+    image[0, 5:8, 9:12] = 0.4  # rows 5-7, columns 9-11: centre pixel (6, 10) = cell (3, 7)
+    image[0, 6, 10] = 0.7
+    pts = mask_centroid(image)
+    assert pts.shape == (2, 1, 3)
+    assert pts[0, 0, 0].item() == pytest.approx(7 / 9, abs=1e-5)
+    assert pts[0, 0, 1].item() == pytest.approx(3 / 9, abs=1e-5)
+    assert pts[0, 0, 2].item() == pytest.approx((8 * 0.4 + 0.7) / 9, abs=1e-5)
+    assert pts[1, 0].tolist() == pytest.approx([0.5, 0.5, 0.0], abs=1e-5)  # no mask: the centre, depth 0
 
 
 def test_z_is_attention_weighted_depth_and_gradients_reach_logits():

@@ -102,3 +102,22 @@ def test_every_variant_builds_steps_and_trains_one_batch(variant):
     if variant == "no_hlstm":
         assert len(state) == 1
     assert hasattr(model, "sk_torque") == (variant != "no_sknet")
+
+
+def test_the_mask_centroid_keypoint_follows_the_mask_and_the_decoders_use_the_learned_ones():
+    from dataclasses import replace
+
+    cfg = replace(TINY, mask_centroid=True)
+    model = PolicyModel(cfg)
+    images = torch.zeros(1, 2, 1, 16, 16)
+    images[0, 1, 0, 4:8, 4:8] = 0.5  # the foot at the top left
+    out = model.step(StepInput(images, *(v[:1] for v in step_input(cfg)[1:])))
+    assert out.enc_pts.shape == out.dec_pts.shape == (1, 2, cfg.keypoints + 1, 3)
+    assert out.images.shape == (1, 2, 1, 16, 16)
+    moved = torch.roll(images, shifts=(6, 6), dims=(-2, -1))  # ... moved 6 px down and right
+    pts, _ = model.attend(moved)
+    assert (pts[0, 1, -1, :2] - out.enc_pts[0, 1, -1, :2]).tolist() == pytest.approx([6 / 9, 6 / 9], abs=1e-5)  # 6 of 9 cells
+    assert pts[0, 1, -1, 2].item() == pytest.approx(0.5)
+    assert pts[0, 0, -1].tolist() == pytest.approx([0.5, 0.5, 0.0], abs=1e-5)  # no sock in view
+    with pytest.raises(ValueError, match="no_sam_dam"):
+        replace(TINY, variant="no_sam_dam", mask_centroid=True)

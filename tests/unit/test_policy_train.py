@@ -234,3 +234,20 @@ def test_force_noise_sets_the_torque_and_tactile_input_noise_apart_from_the_angl
     assert out["torque"].std().item() == pytest.approx(0.3, rel=0.1) and out["tactile"].std().item() == pytest.approx(0.3, rel=0.15)
     same = noisy(data, replace(tc, force_noise=None), torch.Generator().manual_seed(0))
     assert same["torque"].std().item() == pytest.approx(0.02, rel=0.1)
+
+
+def test_angle_mix_pulls_each_episodes_angle_input_toward_another_episodes_and_leaves_the_rest():
+    b, t = 4, 50
+    data = {n: torch.rand(b, t, 14 if n != "tactile" else 2, generator=torch.Generator().manual_seed(1))
+            for n in VECTORS}
+    data["angle"] = torch.arange(b, dtype=torch.float32).view(b, 1, 1).expand(b, t, 14).clone()  # episode i: all i
+    data["images"] = torch.zeros(b, t, 2, 1, 16, 16)
+    tc = replace(PRESETS["tiny"][1], vector_noise=0.0, image_noise=0.0, angle_mix=1.0, **NO_AUGMENTATION)
+    out = noisy(data, tc, torch.Generator().manual_seed(0))
+    for i in range(b):
+        moved = out["angle"][i] - i
+        assert torch.allclose(moved, moved[0, 0].expand_as(moved))  # one fraction for the whole episode
+        assert moved[0, 0].abs().item() > 0  # toward another episode ...
+        assert out["angle"][i].min().item() >= 0 and out["angle"][i].max().item() <= b - 1  # ... between the two
+    assert torch.equal(out["torque"], data["torque"]) and torch.equal(out["tactile"], data["tactile"])
+    assert torch.equal(noisy(data, replace(tc, angle_mix=0.0), torch.Generator())["angle"], data["angle"])
