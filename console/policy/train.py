@@ -399,25 +399,49 @@ def run_cli(args) -> int:
     return 0
 
 
-def train_from_args(args) -> TrainResult:
-    """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]
-    [--no-augment] [--candidate-every K] [--init CKPT] [--temperature T] [--detach-keypoint-target]``
-    (closed-loop selection is added above, in console/selection.py)."""
-    cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
-                             args.candidate_every, args.angle_output)
+def network_overrides(args) -> dict:
+    """The command line's changes to the preset's network (``PolicyConfig`` fields), checked."""
+    out = {}
     temperature = getattr(args, "temperature", None)
     if temperature is not None:
         if not temperature > 0:
             raise UserError(f"--temperature must be above 0, got {temperature:g}")
-        cfg = replace(cfg, temperature=float(temperature))
+        out["temperature"] = float(temperature)
+    horizon = getattr(args, "angle_horizon", None)
+    if horizon is not None:
+        if horizon < 1:
+            raise UserError(f"--angle-horizon must be at least 1 tick, got {horizon}")
+        out["angle_horizon"] = int(horizon)
+    if getattr(args, "mask_centroid", False):
+        if getattr(args, "variant", "full") == "no_sam_dam":
+            raise UserError("--mask-centroid needs masks: the no_sam_dam variant has none")
+        out["mask_centroid"] = True
+    return out
+
+
+def train_from_args(args) -> TrainResult:
+    """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]
+    [--no-augment] [--candidate-every K] [--init CKPT] [--temperature T] [--angle-horizon H] [--mask-centroid]
+    [--angle-mix F] [--detach-keypoint-target]``
+    (closed-loop selection is added above, in console/selection.py)."""
+    cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
+                             args.candidate_every, args.angle_output)
+    network = network_overrides(args)
+    cfg = replace(cfg, **network)
+    angle_mix = getattr(args, "angle_mix", None)
+    if angle_mix is not None:
+        if not 0 <= angle_mix <= 1:
+            raise UserError(f"--angle-mix must be between 0 and 1, got {angle_mix:g}")
+        tc = replace(tc, angle_mix=float(angle_mix))
     if getattr(args, "detach_keypoint_target", False):
         tc = replace(tc, keypoint_target_detached=True)
     init = None
     if getattr(args, "init", None):
         from console.policy.checkpoint import load_checkpoint, resolve_checkpoint
 
-        if temperature is not None:
-            raise UserError("--temperature belongs to the network: with --init the checkpoint's own is kept")
+        if network:
+            flags = ", ".join("--" + k.replace("_", "-") for k in network)
+            raise UserError(f"{flags} belong(s) to the network: with --init the checkpoint's own is kept")
         init = load_checkpoint(resolve_checkpoint(args.init))
         cfg = init.config
     dataset = load_demos(args.demos, cfg)
