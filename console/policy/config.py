@@ -46,7 +46,7 @@ class PolicyConfig:
     angle_horizon: int = 1
     # One more keypoint per object, not learned: the mask's centre (x, y) and its mean masked depth (z), the
     # spatial softmax with equal logits over the mask. It gives the LSTM where each object is from the first
-    # epoch, while the learned keypoints still train (docs/policy.md "The mask's centre as a keypoint").
+    # epoch, while the learned keypoints still train (docs/policy.md "The angle input's shortcut").
     mask_centroid: bool = False
 
     def __post_init__(self):
