@@ -106,6 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--angle-mix", type=float, default=None, metavar="F",
                    help="while training, pull each episode's angle input toward another episode's by up to F "
                    "(0-1), so the camera, not the recorded angles, must say which demo this is (docs/policy.md)")
+    t.add_argument("--lr-final", type=float, default=None, metavar="R",
+                   help="decay Adam's rate by a cosine from the preset's to R over the epochs (default: constant)")
     t.add_argument("--detach-keypoint-target", action="store_true",
                    help="the keypoint term does not pull the encoder's keypoints toward the predicted ones")
     t.add_argument("--init", default=None, metavar="CKPT",

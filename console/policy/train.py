@@ -54,6 +54,9 @@ class TrainConfig:
     batch_size: int = 5  # episodes per batch
     window: int = 0  # truncated-BPTT window in steps; 0 = the whole sequence
     lr: float = 1e-3
+    # None: a constant rate (the paper's). A rate: cosine decay from ``lr`` at the first epoch to this at the
+    # last, for the precision a head needs to steer within centimetres (docs/policy.md "The head's precision").
+    lr_final: float | None = None
     eps: float = 1e-7
     weights: LossWeights = field(default_factory=LossWeights)
     keypoint_warmup_epochs: int = 1000  # S-curve of the keypoint weight, counted in epochs; 0 = none
@@ -134,6 +137,14 @@ def keypoint_warmup(epoch: float, decay_end: int) -> float:
         return 1.0
     s = min(max(epoch / decay_end, 0.0), 1.0)
     return s - math.sin(2 * math.pi * s) / (2 * math.pi)
+
+
+def learning_rate(tc: TrainConfig, epoch: int) -> float:
+    """Adam's rate in ``epoch`` (0-based): ``lr``, or cosine from ``lr`` to ``lr_final`` over the run's epochs."""
+    if tc.lr_final is None or tc.epochs <= 1:
+        return tc.lr
+    s = min(epoch / (tc.epochs - 1), 1.0)
+    return tc.lr_final + 0.5 * (tc.lr - tc.lr_final) * (1.0 + math.cos(math.pi * s))
 
 
 def to_tensors(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
@@ -312,6 +323,8 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
     model.train()
     for epoch in range(start, tc.epochs):
         kp_scale = keypoint_warmup(epoch, tc.keypoint_warmup_epochs)
+        for group in opt.param_groups:
+            group["lr"] = learning_rate(tc, epoch)
         sums = dict.fromkeys((*TERMS, "total"), 0.0)
         count = 0
         order = torch.from_numpy(rng.permutation(n))
@@ -422,7 +435,7 @@ def network_overrides(args) -> dict:
 def train_from_args(args) -> TrainResult:
     """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]
     [--no-augment] [--candidate-every K] [--init CKPT] [--temperature T] [--angle-horizon H] [--mask-centroid]
-    [--angle-mix F] [--detach-keypoint-target]``
+    [--angle-mix F] [--lr-final R] [--detach-keypoint-target]``
     (closed-loop selection is added above, in console/selection.py)."""
     cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
                              args.candidate_every, args.angle_output)
@@ -433,6 +446,11 @@ def train_from_args(args) -> TrainResult:
         if not 0 <= angle_mix <= 1:
             raise UserError(f"--angle-mix must be between 0 and 1, got {angle_mix:g}")
         tc = replace(tc, angle_mix=float(angle_mix))
+    lr_final = getattr(args, "lr_final", None)
+    if lr_final is not None:
+        if not 0 < lr_final <= tc.lr:
+            raise UserError(f"--lr-final must be above 0 and at most the preset's rate {tc.lr:g}, got {lr_final:g}")
+        tc = replace(tc, lr_final=float(lr_final))
     if getattr(args, "detach_keypoint_target", False):
         tc = replace(tc, keypoint_target_detached=True)
     init = None

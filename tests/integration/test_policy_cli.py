@@ -118,11 +118,13 @@ def test_train_sets_the_horizon_the_mask_centroid_and_the_angle_mix(tmp_path, ca
     write_demos(tmp_path / "demos")
     demos, out = str(tmp_path / "demos"), tmp_path / "mixed.pt"
     assert main(["train", "--demos", demos, "--out", str(out), "--preset", "tiny", "--epochs", "1",
-                 "--angle-horizon", "5", "--mask-centroid", "--angle-mix", "0.5"]) == 0
+                 "--angle-horizon", "5", "--mask-centroid", "--angle-mix", "0.5", "--lr-final", "1e-5"]) == 0
     ck = load_checkpoint(out)
     assert ck.config.angle_horizon == 5 and ck.config.mask_centroid is True
     assert ck.train_summary["train_config"]["angle_mix"] == 0.5
+    assert ck.train_summary["train_config"]["lr_final"] == 1e-5
     refused = [(["--angle-mix", "1.5"], "--angle-mix must be between 0 and 1"),
+               (["--lr-final", "0.01"], "--lr-final must be above 0 and at most"),
                (["--angle-horizon", "0"], "--angle-horizon must be at least 1"),
                (["--mask-centroid", "--variant", "no_sam_dam"], "--mask-centroid needs masks"),
                (["--mask-centroid", "--init", str(out)], "--mask-centroid belong(s) to the network")]

@@ -15,6 +15,7 @@ from console.policy.train import (
     PRESETS,
     LossWeights,
     keypoint_warmup,
+    learning_rate,
     noisy,
     resume_path,
     to_tensors,
@@ -251,3 +252,13 @@ def test_angle_mix_pulls_each_episodes_angle_input_toward_another_episodes_and_l
         assert out["angle"][i].min().item() >= 0 and out["angle"][i].max().item() <= b - 1  # ... between the two
     assert torch.equal(out["torque"], data["torque"]) and torch.equal(out["tactile"], data["tactile"])
     assert torch.equal(noisy(data, replace(tc, angle_mix=0.0), torch.Generator())["angle"], data["angle"])
+
+
+def test_the_learning_rate_is_constant_or_falls_by_a_cosine_to_its_final_value():
+    tc = replace(PRESETS["tiny"][1], lr=1e-3, epochs=11)
+    assert [learning_rate(tc, e) for e in (0, 5, 10)] == [1e-3] * 3
+    cos = replace(tc, lr_final=1e-5)
+    rates = [learning_rate(cos, e) for e in range(11)]
+    assert rates[0] == pytest.approx(1e-3) and rates[-1] == pytest.approx(1e-5)
+    assert rates[5] == pytest.approx((1e-3 + 1e-5) / 2)
+    assert all(a > b for a, b in zip(rates[:-1], rates[1:], strict=True))
