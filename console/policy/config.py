@@ -54,6 +54,8 @@ class PolicyConfig:
             raise ValueError(f"unknown variant {self.variant!r}; choose one of {', '.join(VARIANTS)}")
         if self.angle_horizon < 1:
             raise ValueError(f"angle_horizon must be at least 1 tick, got {self.angle_horizon}")
+        if not self.temperature > 0:
+            raise ValueError(f"temperature must be above 0, got {self.temperature:g}")
         if self.angle_output not in ANGLE_OUTPUTS:
             raise ValueError(f"unknown angle output {self.angle_output!r}; choose one of {', '.join(ANGLE_OUTPUTS)}")
         if self.mask_centroid and self.variant == "no_sam_dam":

@@ -45,8 +45,8 @@ class StepOutput(NamedTuple):
     angle: Tensor  # (B, J)
     torque: Tensor  # (B, torque_dim)
     tactile: Tensor  # (B, tactile_dim)
-    enc_pts: Tensor  # (B, O, k, 3) keypoints of the current images
-    dec_pts: Tensor  # (B, O, k, 3) predicted keypoints of the next images
+    enc_pts: Tensor  # (B, O, k', 3) keypoints of the current images (k' = k, + 1 with mask_centroid)
+    dec_pts: Tensor  # (B, O, k', 3) predicted keypoints of the next images
     state: tuple  # recurrent state: tuple of (h, c) pairs
     attention: Tensor  # (B, O, k, S, S) attention maps of the current images
 
@@ -119,7 +119,7 @@ class PolicyModel(nn.Module):
         return self.sk_torque(torque)[0], self.sk_tactile(tactile)[0]
 
     def predict(self, hs: list[Tensor]) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """Bottom hidden states (N, hidden) per modality -> next keypoints (N, O, k, 3), angle, torque, tactile."""
+        """Bottom hidden states (N, hidden) per modality -> next keypoints (N, O, k', 3), angle, torque, tactile."""
         kp, angle, torque, tactile = (head(h) for head, h in zip(self.heads, hs, strict=True))
         cfg = self.config
         return kp.view(-1, cfg.num_objects, cfg.points_per_object, 3), angle, torque, tactile

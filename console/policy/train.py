@@ -413,23 +413,14 @@ def run_cli(args) -> int:
 
 
 def network_overrides(args) -> dict:
-    """The command line's changes to the preset's network (``PolicyConfig`` fields), checked."""
-    out = {}
-    temperature = getattr(args, "temperature", None)
-    if temperature is not None:
-        if not temperature > 0:
-            raise UserError(f"--temperature must be above 0, got {temperature:g}")
-        out["temperature"] = float(temperature)
-    horizon = getattr(args, "angle_horizon", None)
-    if horizon is not None:
-        if horizon < 1:
-            raise UserError(f"--angle-horizon must be at least 1 tick, got {horizon}")
-        out["angle_horizon"] = int(horizon)
-    if getattr(args, "mask_centroid", False):
-        if getattr(args, "variant", "full") == "no_sam_dam":
-            raise UserError("--mask-centroid needs masks: the no_sam_dam variant has none")
-        out["mask_centroid"] = True
-    return out
+    """The command line's changes to the preset's network: ``PolicyConfig`` field -> value (it checks them)."""
+    given = {"temperature": getattr(args, "temperature", None), "angle_horizon": getattr(args, "angle_horizon", None),
+             "mask_centroid": True if getattr(args, "mask_centroid", False) else None}
+    return {k: v for k, v in given.items() if v is not None}
+
+
+def flag_names(fields) -> str:
+    return ", ".join("--" + k.replace("_", "-") for k in fields)
 
 
 def train_from_args(args) -> TrainResult:
@@ -440,7 +431,10 @@ def train_from_args(args) -> TrainResult:
     cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
                              args.candidate_every, args.angle_output)
     network = network_overrides(args)
-    cfg = replace(cfg, **network)
+    try:
+        cfg = replace(cfg, **network)
+    except ValueError as exc:  # the config's own checks, named by the flags that were given
+        raise UserError(f"{flag_names(network)}: {exc}") from None
     angle_mix = getattr(args, "angle_mix", None)
     if angle_mix is not None:
         if not 0 <= angle_mix <= 1:
@@ -458,8 +452,7 @@ def train_from_args(args) -> TrainResult:
         from console.policy.checkpoint import load_checkpoint, resolve_checkpoint
 
         if network:
-            flags = ", ".join("--" + k.replace("_", "-") for k in network)
-            raise UserError(f"{flags} belong(s) to the network: with --init the checkpoint's own is kept")
+            raise UserError(f"{flag_names(network)} belong(s) to the network: with --init the checkpoint's own is kept")
         init = load_checkpoint(resolve_checkpoint(args.init))
         cfg = init.config
     dataset = load_demos(args.demos, cfg)

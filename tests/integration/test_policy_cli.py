@@ -107,7 +107,7 @@ def test_train_sets_the_attention_temperature_and_detaches_the_keypoint_target(t
     assert ck.config.temperature == 0.001 and ck.train_summary["train_config"]["keypoint_target_detached"] is True
     assert main(["train", "--demos", str(tmp_path / "demos"), "--out", str(tmp_path / "x.pt"), "--preset", "tiny",
                  "--temperature", "0"]) == 2
-    assert "--temperature must be above 0" in capsys.readouterr().err
+    assert "--temperature: temperature must be above 0, got 0" in capsys.readouterr().err
     assert main(["train", "--demos", str(tmp_path / "demos"), "--out", str(tmp_path / "y.pt"), "--preset", "tiny",
                  "--temperature", "0.01", "--init", str(out)]) == 2
     assert "--init" in capsys.readouterr().err
@@ -125,8 +125,8 @@ def test_train_sets_the_horizon_the_mask_centroid_and_the_angle_mix(tmp_path, ca
     assert ck.train_summary["train_config"]["lr_final"] == 1e-5
     refused = [(["--angle-mix", "1.5"], "--angle-mix must be between 0 and 1"),
                (["--lr-final", "0.01"], "--lr-final must be above 0 and at most"),
-               (["--angle-horizon", "0"], "--angle-horizon must be at least 1"),
-               (["--mask-centroid", "--variant", "no_sam_dam"], "--mask-centroid needs masks"),
+               (["--angle-horizon", "0"], "--angle-horizon: angle_horizon must be at least 1 tick, got 0"),
+               (["--mask-centroid", "--variant", "no_sam_dam"], "--mask-centroid: mask_centroid needs masks"),
                (["--mask-centroid", "--init", str(out)], "--mask-centroid belong(s) to the network")]
     for i, (flags, message) in enumerate(refused):
         assert main(["train", "--demos", demos, "--out", str(tmp_path / f"x{i}.pt"), "--preset", "tiny", *flags]) == 2

@@ -121,3 +121,5 @@ def test_the_mask_centroid_keypoint_follows_the_mask_and_the_decoders_use_the_le
     assert pts[0, 0, -1].tolist() == pytest.approx([0.5, 0.5, 0.0], abs=1e-5)  # no sock in view
     with pytest.raises(ValueError, match="no_sam_dam"):
         replace(TINY, variant="no_sam_dam", mask_centroid=True)
+    with pytest.raises(ValueError, match="temperature must be above 0"):
+        replace(TINY, temperature=0.0)
