@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import re
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -26,6 +27,7 @@ from console.perception.oracle import OracleSegmenter
 from console.perception.pipeline import PerceptionPipeline
 from console.perception.segmenter import make_segmenter
 from console.perception.worker import PerceptionWorker
+from console.robot.state import Phase, SceneTruth
 from console.robot.ik import DualArmIK
 from console.robot.teleop import TeleopMapper
 from console.sim.robot import SimRobot
@@ -108,7 +110,8 @@ def test_ticks_teleop_and_stop_go_on_while_perception_is_busy(slow_loop):
 
 
 def test_an_autonomous_start_waits_for_perception_as_fast_as_the_policy_needs(robot_model, tmp_path):
-    """Frames are perceived at 2 Hz, then at 20 Hz (fake clock, inline worker, frames handed over by the test)."""
+    """Frames are perceived at 2 Hz, then at 20 Hz (fake clock for the loop and the worker, inline worker,
+    frames handed over by the test, stamped on the robot's clock and perceived without error)."""
     clock = FakeClock()
     robot = SimRobot(robot_model, world=DressingWorld(robot_model, SceneCondition(), seed=0), camera_size=(64, 48),
                      render=False)  # no camera thread: only the frames below reach perception
@@ -119,11 +122,16 @@ def test_an_autonomous_start_waits_for_perception_as_fast_as_the_policy_needs(ro
                        Recorder(tmp_path / "sessions", list(robot_model.joint_names)), perception=worker,
                        policy=ScriptedPolicy(lambda k, q: q), image_size=(48, 64), config=LoopConfig(), clock=clock)
     rng = np.random.default_rng(0)
+    truth = SceneTruth(None, Phase.APPROACH, 0.0, None, False, False, depth_m=np.full((48, 64), 0.6, np.float32))
+
+    def offer():  # the sim robot's state.t (and so a run's start) is on the monotonic clock, not the fake one
+        worker.offer(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8), truth, time.monotonic())
+
     try:
         prompt_both(loop)
         for k in range(40):  # 2 s at 20 Hz, a new frame every 10th tick
             if k % 10 == 0:
-                worker.offer(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8), None, clock.t)
+                offer()
             step(loop, clock)
         loop.post(I.StartAutonomous(None, ticks=300))
         snap = step(loop, clock)
@@ -131,11 +139,14 @@ def test_an_autonomous_start_waits_for_perception_as_fast_as_the_policy_needs(ro
         assert re.search(r"perception runs at 1\.[5-9] Hz, the policy needs 15 Hz", snap.message), snap.message
         assert not loop.recorder.active and not list((tmp_path / "sessions").rglob("*.h5")), "refused: nothing written"
         for _ in range(40):  # now every tick
-            worker.offer(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8), None, clock.t)
+            offer()
             step(loop, clock)
         assert loop.perception.rate_hz() == pytest.approx(20.0, rel=0.01)
         loop.post(I.StartAutonomous(None, ticks=300))
-        worker.offer(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8), None, clock.t)
+        offer()
         assert step(loop, clock).mode == Mode.AUTONOMOUS
+        offer()  # a frame captured after the start, perceived without error, keeps the run going
+        snap = step(loop, clock)
+        assert snap.mode == Mode.AUTONOMOUS and snap.autonomy.active, snap.message
     finally:
         robot.close()
