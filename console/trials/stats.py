@@ -60,7 +60,10 @@ def _solve_noncentrality(t: float, df: int, p: float) -> float:
     """The lambda with ``nct.cdf(t, df, lambda) == p`` (the cdf falls as lambda grows)."""
 
     def f(lam: float) -> float:
-        return float(stats.nct.cdf(t, df, lam)) - p
+        cdf = float(stats.nct.cdf(t, df, lam))
+        if math.isnan(cdf):  # scipy gives NaN far out in a tail (|lambda - t| > 6 seen), where the cdf is 0 or 1
+            cdf = 0.0 if lam > t else 1.0
+        return cdf - p
 
     width = 10.0 + abs(t)
     lo, hi = t - width, t + width

@@ -34,6 +34,16 @@ def test_dz_interval_is_symmetric_at_zero_and_widens_with_confidence():
         cohens_dz([1])
 
 
+def test_dz_interval_of_a_large_negative_effect_mirrors_the_positive_one():
+    # scipy's nct.cdf is NaN far in a tail for a negative t: a cohort's known-minus-unknown differences like
+    # these stopped `evaluate --cohort` after all its episodes had run.
+    d = [-3, -1, -2, -4, 0, -1, -2, -3, -1, -2]
+    neg, pos = cohens_dz(d), cohens_dz([-x for x in d])
+    assert neg.dz == pytest.approx(-pos.dz)
+    assert neg.ci_low == pytest.approx(-pos.ci_high, abs=1e-6) and neg.ci_high == pytest.approx(-pos.ci_low, abs=1e-6)
+    assert neg.ci_low < neg.dz < neg.ci_high < 0
+
+
 def test_paired_comparison_options_and_degenerate_inputs():
     a, b = [5, 4, 6, 5, 3, 5, 4], [3, 4, 2, 4, 3, 1, 2]
     for zero_method in ("wilcox", "pratt", "zsplit"):
