@@ -41,8 +41,9 @@ class PolicyConfig:
     # (both; the target is the delta step pulled toward the absolute prediction by ``angle_anchor``).
     angle_output: str = "absolute"
     angle_anchor: float = 0.2
-    # The angle head predicts the target ``angle_horizon`` ticks ahead; online the arm is sent 1/horizon of
-    # the way there each tick, so a head error of e moves the arm by e/horizon (1: the paper's next step).
+    # The angle head predicts the target ``angle_horizon`` ticks ahead; online the arm's target moves 1/horizon
+    # of the way there each tick from the last target, so a head error of e moves it by e/horizon (1: the paper's
+    # next step).
     angle_horizon: int = 1
     # One more keypoint per object, not learned: the mask's centre (x, y) and its mean masked depth (z), the
     # spatial softmax with equal logits over the mask. It gives the LSTM where each object is from the first
@@ -78,9 +79,10 @@ class PolicyConfig:
         return 2 * self.joint_dim if self.angle_output == "hybrid" else self.joint_dim
 
     @property
-    def steps_from_measured(self) -> bool:
-        """The angle head's target is reached from the measured angle a step at a time (not the paper's
-        next angles): the runner then never holds for a warm-up, which would lose those steps for good."""
+    def steps_toward_head(self) -> bool:
+        """The angle head's target is reached a step at a time (a step from the measured angle, or a
+        horizon's 1/H share), not sent as the paper's next angles: the runner then never holds for a
+        warm-up, which would lose those steps for good."""
         return self.angle_output != "absolute" or self.angle_horizon > 1
 
     @property

@@ -33,6 +33,7 @@ class PolicyOutput:
     """The next arm target and what the policy attends to, for the loop and the display."""
 
     q_arm_next: np.ndarray  # (14,) rad, denormalised, inside the training range
+    # The k learned attention keypoints only: a mask's centre (PolicyConfig.mask_centroid) is an input, not attention.
     keypoints_now: np.ndarray  # (O, k, 3): x, y in [0, 1] image coordinates (x right, y down), z masked depth
     keypoints_next: np.ndarray  # (O, k, 3) predicted for the next tick; O = 2 (1 for no_sam_dam)
     tick: int  # steps since reset, 0-based
@@ -134,12 +135,12 @@ class PolicyRunner:
         """Zero LSTM state; the next step is tick 0."""
         self._state = self.model.zero_state(1)
         self._tick = 0
-        self._prev: dict[str, np.ndarray] | None = None
+        self._prev: dict[str, np.ndarray] | None = None  # last prediction, normalised; its angle is the target sent
 
     def blend_ratio(self, tick: int) -> float:
         """Weight r of the measured angle in the commanded target at ``tick`` (0 = prediction only)."""
         c = self.config
-        if not c.warmup or self.checkpoint.config.steps_from_measured or tick > c.warmup_end:
+        if not c.warmup or self.checkpoint.config.steps_toward_head or tick > c.warmup_end:
             return 0.0
         if tick < c.warmup_start:
             return 1.0
@@ -148,8 +149,13 @@ class PolicyRunner:
     def _from_head(self, head: np.ndarray, q_arm: np.ndarray) -> np.ndarray:
         """This tick's target (rad) from the angle head (normalised). The head's target ``angle_horizon``
         ticks ahead: the absolute prediction, the measured angle plus the predicted step (delta), or
-        that step pulled toward the absolute prediction by ``angle_anchor`` (hybrid); the arm is sent
-        1/horizon of the way there."""
+        that step pulled toward the absolute prediction by ``angle_anchor`` (hybrid); the target moves
+        1/horizon of the way there from the last target sent (the measured angle on the first tick).
+
+        Why from the last target, not the measured angle: under the sock's pull the arm lags its target
+        by several ticks' steps, as the demos' commands do (docs/policy.md "The horizon's lost lead").
+        A step from the measured angle keeps only 1/horizon of that lead, so the arm stops where the
+        pull balances it."""
         cfg = self.checkpoint.config
         j = cfg.joint_dim
         q = np.asarray(q_arm, np.float32)
@@ -160,7 +166,8 @@ class PolicyRunner:
             if cfg.angle_output == "hybrid":
                 a = cfg.angle_anchor
                 ahead = (1.0 - a) * ahead + a * self.norm.denormalize("angle", head[:j])
-        return q + (ahead - q) / cfg.angle_horizon
+        base = q if self._prev is None else self.norm.denormalize("angle", self._prev["angle"])
+        return base + (ahead - base) / cfg.angle_horizon
 
     def step(self, obs: PolicyObservation) -> PolicyOutput:
         t0 = time.perf_counter()
@@ -179,15 +186,16 @@ class PolicyRunner:
                 self._state)
         pred = {n: np.clip(v[0].numpy(), 0.0, 1.0) for n, v in (("angle", angle), ("torque", torque),
                                                                  ("tactile", tactile))}
-        if cfg.steps_from_measured:
+        if cfg.steps_toward_head:
             pred["angle"] = np.clip(self.norm.normalize("angle", self._from_head(pred["angle"], obs.q_arm)), 0.0, 1.0)
         self._prev = pred
         q_next = self.norm.denormalize("angle", pred["angle"])
         r = self.blend_ratio(self._tick)
         if r > 0:
             q_next = ((1.0 - r) * q_next + r * np.asarray(obs.q_arm, np.float32)).astype(np.float32)
-        kp_now = enc_pts[0].numpy().copy()
-        kp_next = dec_pts[0].numpy().copy()
+        k = cfg.keypoints
+        kp_now = enc_pts[0, :, :k].numpy().copy()
+        kp_next = dec_pts[0, :, :k].numpy().copy()
         kp_next[..., :2] = np.clip(kp_next[..., :2], 0.0, 1.0)
         tick = self._tick
         self._tick += 1

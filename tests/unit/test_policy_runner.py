@@ -93,7 +93,7 @@ def test_output_stays_in_the_training_range_and_mixing_uses_the_last_prediction(
 
 
 @pytest.mark.parametrize("output, horizon", [("delta", 1), ("hybrid", 1), ("absolute", 4), ("delta", 4)])
-def test_a_stepping_policy_goes_from_the_measured_angle_toward_its_head(setup, output, horizon):
+def test_a_stepping_policy_goes_from_its_last_target_toward_its_head(setup, output, horizon):
     from dataclasses import replace
 
     eps, ds, _, _ = setup
@@ -112,11 +112,35 @@ def test_a_stepping_policy_goes_from_the_measured_angle_toward_its_head(setup, o
         ahead = q + norm.denormalize("angle_delta", head[:, -14:])
     if output == "hybrid":  # the step, pulled a quarter of the way toward the absolute prediction
         ahead = 0.75 * ahead + 0.25 * norm.denormalize("angle", head[:, :14])
-    expected = q + (ahead - q) / horizon  # a 1/horizon share of the way each tick
+    lo, hi = norm.low["angle"], norm.high["angle"]  # the target stays inside the training range
+    expected, last = [], q[0]  # the first tick starts from the measured angle
+    for t in range(len(q)):  # a 1/horizon share of the way each tick, from the last target sent
+        last = np.clip(last + (ahead[t] - last) / horizon, lo, hi)
+        expected.append(last)
     runner = PolicyRunner(ck, RunnerConfig())  # warm-up asked for, but a stepping policy never holds
     outs = [runner.step(o) for o in obs[:-1]]
-    lo, hi = norm.low["angle"], norm.high["angle"]  # the target stays inside the training range
-    assert np.allclose(np.stack([o.q_arm_next for o in outs]), np.clip(expected, lo, hi), atol=1e-4)
+    assert np.allclose(np.stack([o.q_arm_next for o in outs]), np.stack(expected), atol=1e-4)
+    if horizon > 1:  # the lead the arm's lag needs is kept: not what a step from the measured angle gives
+        from_measured = np.clip(q + (ahead - q) / horizon, lo, hi)
+        assert not np.allclose(np.stack(expected)[1:], from_measured[1:], atol=1e-3)
+    runner.reset()  # a new episode starts from its own measured angle again
+    assert np.allclose(runner.step(obs[0]).q_arm_next, expected[0], atol=1e-4)
+
+
+def test_the_display_gets_the_learned_keypoints_not_the_masks_centres(setup):
+    eps, _, norm, _ = setup
+    cfg = replace(CFG, mask_centroid=True)
+    runner = PolicyRunner(Checkpoint(cfg, norm, PolicyModel(cfg).state_dict()), RunnerConfig(warmup=False))
+    obs = observations(eps[0])[0]
+    out = runner.step(obs)
+    assert out.keypoints_now.shape == out.keypoints_next.shape == (2, cfg.keypoints, 3)
+    images = torch.from_numpy(prepare_images(cfg, obs.masked_depth[None], obs.masks[None], obs.rgb[None]))
+    vec = [torch.from_numpy(np.clip(norm.normalize(n, np.asarray(v, np.float32)), 0, 1)[None])
+           for n, v in (("angle", obs.q_arm), ("torque", obs.tau_arm), ("tactile", obs.tactile))]
+    with torch.no_grad():
+        enc = runner.model.step(StepInput(images, *vec), None, decode_images=False).enc_pts[0].numpy()
+    assert enc.shape == (2, cfg.keypoints + 1, 3)  # the network has the centre as one more point ...
+    assert np.allclose(out.keypoints_now, enc[:, :cfg.keypoints], atol=1e-5)  # ... the operator sees attention
 
 
 @pytest.mark.parametrize("variant", ["full", "no_dam", "no_sknet", "no_hlstm", "no_sam_dam"])
