@@ -99,15 +99,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the spatial softmax's temperature (default: the preset's 1e-4, at which a new network's "
                    "attention puts 0.99 of each map on one cell: a near arg-max; docs/policy.md)")
     t.add_argument("--angle-horizon", type=int, default=None, metavar="H",
-                   help="the angle head predicts the target H ticks ahead and the arm is sent 1/H of the way "
-                   "each tick (default: the preset's 1, the paper's next step)")
+                   help="the angle head predicts the target H ticks ahead and the arm's target moves 1/H of the way "
+                   "there each tick (default: the preset's 1, the paper's next step)")
     t.add_argument("--mask-centroid", action="store_true",
                    help="give the LSTM each mask's centre and mean depth as one more keypoint per object")
     t.add_argument("--angle-mix", type=float, default=None, metavar="F",
                    help="while training, pull each episode's angle input toward another episode's by up to F "
                    "(0-1), so the camera, not the recorded angles, must say which demo this is (docs/policy.md)")
+    t.add_argument("--angle-mix-partner", default=None, choices=["batch", "other_angle"],
+                   help="whose angles the mix pulls toward: another episode of the batch (default) or one at "
+                   "another foot angle, of the same seed when there is one")
     t.add_argument("--lr-final", type=float, default=None, metavar="R",
                    help="decay Adam's rate by a cosine from the preset's to R over the epochs (default: constant)")
+    t.add_argument("--input-noise", type=float, default=None, metavar="S",
+                   help="std of the Gaussian noise on the normalised angle, torque and tactile inputs while "
+                   "training (default: the preset's 0.1; docs/policy.md measured 0.02)")
     t.add_argument("--detach-keypoint-target", action="store_true",
                    help="the keypoint term does not pull the encoder's keypoints toward the predicted ones")
     t.add_argument("--init", default=None, metavar="CKPT",

@@ -238,7 +238,7 @@ def load_demos(folder: str | Path, config) -> PolicyDataset:
         names.append(path.name)
         conditions.append({"foot_length_cm": m.foot_length_cm, "foot_angle_deg": m.foot_angle_deg,
                            "background": m.background, "motion_pattern": m.motion_pattern, "source": m.source,
-                           "mask_source": m.mask_source})
+                           "mask_source": m.mask_source, "seed": m.seed})
     ds = PolicyDataset.from_sequences(config, episodes, names, conditions)
     skipped = tuple(p.name for p in (*listing.unfinished, *listing.corrupted))
     return replace(ds, skipped=skipped) if skipped else ds

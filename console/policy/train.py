@@ -35,6 +35,7 @@ from console.policy.data import VECTORS, Normalizer, PolicyDataset, held_out_spl
 from console.policy.model import PolicyModel, count_parameters, detach_state
 
 TERMS = ("image", "angle", "torque", "tactile", "keypoint")
+MIX_PARTNERS = ("batch", "other_angle")  # TrainConfig.angle_mix_partner
 
 
 @dataclass(frozen=True)
@@ -73,6 +74,10 @@ class TrainConfig:
     # input is pulled toward another episode's by a fraction drawn from U(0, angle_mix) per episode and
     # batch; targets stay this episode's.
     angle_mix: float = 0.0
+    # Whose angles: "batch" (another episode of the batch) or "other_angle" (a training episode at another foot
+    # angle, of the same trial seed when there is one). The demos of one seed share the gather and its timing
+    # (common random numbers), so that partner differs only in the approach the foot's angle asks for.
+    angle_mix_partner: str = "batch"
     held_out: int = 2  # episodes kept out for checkpoint selection
     clip_grad: float = 1.0  # max gradient norm; 0 = none
     # "measured" (the paper: the angle at t + 1) or "command" (the target sent at t). Joint 7 is compliant
@@ -91,6 +96,10 @@ class TrainConfig:
     # Save a candidate checkpoint every K epochs (<out stem>.candidates/), for closed-loop selection
     # (console/selection.py): held-out loss does not rank checkpoints by closed-loop success. 0 = none.
     candidate_every: int = 0
+
+    def __post_init__(self):
+        if self.angle_mix_partner not in MIX_PARTNERS:  # a misspelt mode would quietly mix within the batch
+            raise ValueError(f"unknown angle_mix_partner {self.angle_mix_partner!r}; choose one of {', '.join(MIX_PARTNERS)}")
 
     @property
     def augmentation(self) -> Augmentation:
@@ -194,15 +203,35 @@ def window_bounds(steps: int, window: int, offset: int) -> list[tuple[int, int]]
     return list(zip(cuts[:-1], cuts[1:], strict=True))
 
 
-def noisy(data: dict, cfg: TrainConfig, gen: torch.Generator, images: str = "masked_depth") -> dict:
+def mix_partners(conditions: tuple[dict, ...]) -> list[list[int]]:
+    """Per episode, the episodes its angle input may be mixed with under ``angle_mix_partner="other_angle"``:
+    those at another foot angle and the same seed, else any at another angle, else any other."""
+    n = len(conditions)
+    angle = [c.get("foot_angle_deg") for c in conditions]
+    seed = [c.get("seed") for c in conditions]
+    out = []
+    for i in range(n):
+        others = [j for j in range(n) if j != i]
+        across = [j for j in others if angle[j] != angle[i]]
+        same_seed = [j for j in across if seed[i] is not None and seed[j] == seed[i]]
+        out.append(same_seed or across or others)
+    return out
+
+
+def noisy(data: dict, cfg: TrainConfig, gen: torch.Generator, images: str = "masked_depth",
+          partner_angle: torch.Tensor | None = None) -> dict:
     """Augmentation and noise on the network's inputs (images and vectors); anything else (targets)
-    passes through. ``images``: "masked_depth", "mask" (no depth noise) or "rgb" (no augmentation)."""
+    passes through. ``images``: "masked_depth", "mask" (no depth noise) or "rgb" (no augmentation).
+    ``partner_angle`` (like ``data["angle"]``): whose angles the angle mix pulls toward (default: another
+    episode of the batch)."""
     out = dict(data)
     b = data["angle"].shape[0]
-    if cfg.angle_mix > 0 and b > 1:
-        shift = int(torch.randint(1, b, (1,), generator=gen))  # another episode for every episode
+    if cfg.angle_mix > 0 and (b > 1 or partner_angle is not None):
+        if partner_angle is None:
+            shift = int(torch.randint(1, b, (1,), generator=gen))  # another episode for every episode
+            partner_angle = torch.roll(data["angle"], shift, 0)
         lam = cfg.angle_mix * torch.rand(b, *([1] * (data["angle"].dim() - 1)), generator=gen)
-        out["angle"] = data["angle"] + lam * (torch.roll(data["angle"], shift, 0) - data["angle"])
+        out["angle"] = data["angle"] + lam * (partner_angle - data["angle"])
     if images != "rgb":
         out["images"] = augment_images(data["images"], cfg.augmentation, gen, masked_depth=images == "masked_depth")
     for name in ("images", *VECTORS):
@@ -319,6 +348,8 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
 
     t_start = last_resume_save = time.perf_counter()
     n, steps = len(train_idx), dataset.num_steps
+    across = tc.angle_mix > 0 and tc.angle_mix_partner == "other_angle" and n > 1
+    partners = mix_partners(train_set.conditions) if across else None
     bar = _progress(start, tc.epochs, progress)
     model.train()
     for epoch in range(start, tc.epochs):
@@ -331,7 +362,11 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
         for b0 in range(0, n, tc.batch_size):
             idx = order[b0 : b0 + tc.batch_size]
             clean = {k: v[idx] for k, v in train_data.items()}
-            inputs = noisy(clean, tc, gen, kind)
+            partner = None
+            if partners is not None:
+                pick = [partners[i][int(torch.randint(len(partners[i]), (1,), generator=gen))] for i in idx.tolist()]
+                partner = train_data["angle"][pick]
+            inputs = noisy(clean, tc, gen, kind, partner)
             state = None
             for t0, t1 in window_bounds(steps, tc.window, int(rng.integers(1, max(tc.window, 1) + 1))):
                 loss, terms, state = window_loss(model, inputs, clean, t0, t1, state, tc.weights, kp_scale,
@@ -426,7 +461,7 @@ def flag_names(fields) -> str:
 def train_from_args(args) -> TrainResult:
     """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]
     [--no-augment] [--candidate-every K] [--init CKPT] [--temperature T] [--angle-horizon H] [--mask-centroid]
-    [--angle-mix F] [--lr-final R] [--detach-keypoint-target]``
+    [--angle-mix F] [--angle-mix-partner P] [--lr-final R] [--input-noise S] [--detach-keypoint-target]``
     (closed-loop selection is added above, in console/selection.py)."""
     cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
                              args.candidate_every, args.angle_output)
@@ -440,11 +475,21 @@ def train_from_args(args) -> TrainResult:
         if not 0 <= angle_mix <= 1:
             raise UserError(f"--angle-mix must be between 0 and 1, got {angle_mix:g}")
         tc = replace(tc, angle_mix=float(angle_mix))
+    partner = getattr(args, "angle_mix_partner", None)
+    if partner is not None:
+        if angle_mix is None:
+            raise UserError("--angle-mix-partner needs --angle-mix F")
+        tc = replace(tc, angle_mix_partner=partner)
     lr_final = getattr(args, "lr_final", None)
     if lr_final is not None:
         if not 0 < lr_final <= tc.lr:
             raise UserError(f"--lr-final must be above 0 and at most the preset's rate {tc.lr:g}, got {lr_final:g}")
         tc = replace(tc, lr_final=float(lr_final))
+    input_noise = getattr(args, "input_noise", None)
+    if input_noise is not None:
+        if not 0 <= input_noise <= 1:
+            raise UserError(f"--input-noise must be between 0 and 1 (normalised units), got {input_noise:g}")
+        tc = replace(tc, vector_noise=float(input_noise))
     if getattr(args, "detach_keypoint_target", False):
         tc = replace(tc, keypoint_target_detached=True)
     init = None

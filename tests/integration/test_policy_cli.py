@@ -118,13 +118,18 @@ def test_train_sets_the_horizon_the_mask_centroid_and_the_angle_mix(tmp_path, ca
     write_demos(tmp_path / "demos")
     demos, out = str(tmp_path / "demos"), tmp_path / "mixed.pt"
     assert main(["train", "--demos", demos, "--out", str(out), "--preset", "tiny", "--epochs", "1",
-                 "--angle-horizon", "5", "--mask-centroid", "--angle-mix", "0.5", "--lr-final", "1e-5"]) == 0
+                 "--angle-horizon", "5", "--mask-centroid", "--angle-mix", "0.5", "--angle-mix-partner", "other_angle",
+                 "--lr-final", "1e-5", "--input-noise", "0.02"]) == 0
     ck = load_checkpoint(out)
     assert ck.config.angle_horizon == 5 and ck.config.mask_centroid is True
     assert ck.train_summary["train_config"]["angle_mix"] == 0.5
+    assert ck.train_summary["train_config"]["angle_mix_partner"] == "other_angle"
     assert ck.train_summary["train_config"]["lr_final"] == 1e-5
+    assert ck.train_summary["train_config"]["vector_noise"] == 0.02
     refused = [(["--angle-mix", "1.5"], "--angle-mix must be between 0 and 1"),
+               (["--angle-mix-partner", "other_angle"], "--angle-mix-partner needs --angle-mix F"),
                (["--lr-final", "0.01"], "--lr-final must be above 0 and at most"),
+               (["--input-noise", "-0.1"], "--input-noise must be between 0 and 1"),
                (["--angle-horizon", "0"], "--angle-horizon: angle_horizon must be at least 1 tick, got 0"),
                (["--mask-centroid", "--variant", "no_sam_dam"], "--mask-centroid: mask_centroid needs masks"),
                (["--mask-centroid", "--init", str(out)], "--mask-centroid belong(s) to the network")]

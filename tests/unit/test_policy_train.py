@@ -16,6 +16,7 @@ from console.policy.train import (
     LossWeights,
     keypoint_warmup,
     learning_rate,
+    mix_partners,
     noisy,
     resume_path,
     to_tensors,
@@ -252,6 +253,27 @@ def test_angle_mix_pulls_each_episodes_angle_input_toward_another_episodes_and_l
         assert out["angle"][i].min().item() >= 0 and out["angle"][i].max().item() <= b - 1  # ... between the two
     assert torch.equal(out["torque"], data["torque"]) and torch.equal(out["tactile"], data["tactile"])
     assert torch.equal(noisy(data, replace(tc, angle_mix=0.0), torch.Generator())["angle"], data["angle"])
+
+
+def test_angle_mix_across_angles_picks_the_same_seed_at_another_angle_and_mixes_toward_the_given_partner():
+    conds = tuple({"foot_angle_deg": a, "seed": s} for s in (0, 1) for a in (30.0, 40.0, 50.0))
+    conds += ({"foot_angle_deg": 30.0, "seed": 7}, {"foot_angle_deg": 30.0, "seed": None})
+    partners = mix_partners(conds)
+    assert partners[0] == [1, 2] and partners[4] == [3, 5]  # same seed, other angles
+    assert partners[6] == [1, 2, 4, 5]  # no other angle of seed 7: any other angle
+    assert partners[7] == [1, 2, 4, 5]  # seed unknown: any other angle
+    assert mix_partners(({"foot_angle_deg": 30.0}, {"foot_angle_deg": 30.0})) == [[1], [0]]  # one angle: any other
+    b, t = 3, 20
+    data = {n: torch.zeros(b, t, 14 if n != "tactile" else 2) for n in VECTORS}
+    data["images"] = torch.zeros(b, t, 2, 1, 16, 16)
+    tc = replace(PRESETS["tiny"][1], vector_noise=0.0, image_noise=0.0, angle_mix=1.0, **NO_AUGMENTATION)
+    partner = torch.full((b, t, 14), 2.0)
+    out = noisy(data, tc, torch.Generator().manual_seed(0), partner_angle=partner)["angle"]
+    assert (out > 0).all() and (out <= 2).all()  # pulled toward the given partner, not the batch (all 0)
+    single = {k: v[:1] for k, v in data.items()}  # a batch of one still mixes with its given partner
+    assert (noisy(single, tc, torch.Generator().manual_seed(0), partner_angle=partner[:1])["angle"] > 0).all()
+    with pytest.raises(ValueError, match="unknown angle_mix_partner 'other-angle'"):
+        replace(tc, angle_mix_partner="other-angle")
 
 
 def test_the_learning_rate_is_constant_or_falls_by_a_cosine_to_its_final_value():
