@@ -27,8 +27,8 @@ from console.perception.oracle import OracleSegmenter
 from console.perception.pipeline import PerceptionPipeline
 from console.perception.segmenter import make_segmenter
 from console.perception.worker import PerceptionWorker
-from console.robot.state import Phase, SceneTruth
 from console.robot.ik import DualArmIK
+from console.robot.state import Phase, SceneTruth
 from console.robot.teleop import TeleopMapper
 from console.sim.robot import SimRobot
 from console.sim.scene import SceneCondition
