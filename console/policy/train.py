@@ -98,8 +98,15 @@ class TrainConfig:
     candidate_every: int = 0
 
     def __post_init__(self):
+        """The ranges behind the command line's training flags (``train_from_args`` names the flag)."""
+        if not 0 <= self.angle_mix <= 1:
+            raise ValueError(f"angle_mix must be between 0 and 1, got {self.angle_mix:g}")
         if self.angle_mix_partner not in MIX_PARTNERS:  # a misspelt mode would quietly mix within the batch
             raise ValueError(f"unknown angle_mix_partner {self.angle_mix_partner!r}; choose one of {', '.join(MIX_PARTNERS)}")
+        if self.lr_final is not None and not 0 < self.lr_final <= self.lr:
+            raise ValueError(f"lr_final must be above 0 and at most lr {self.lr:g}, got {self.lr_final:g}")
+        if not 0 <= self.vector_noise <= 1:
+            raise ValueError(f"vector_noise must be between 0 and 1 (normalised units), got {self.vector_noise:g}")
 
     @property
     def augmentation(self) -> Augmentation:
@@ -454,6 +461,17 @@ def network_overrides(args) -> dict:
     return {k: v for k, v in given.items() if v is not None}
 
 
+# The command line's training flags: argparse dest -> the TrainConfig field it sets (it checks them).
+TRAIN_FLAGS = {"angle_mix": "angle_mix", "angle_mix_partner": "angle_mix_partner", "lr_final": "lr_final",
+               "input_noise": "vector_noise", "detach_keypoint_target": "keypoint_target_detached"}
+
+
+def training_overrides(args) -> dict:
+    """The command line's changes to the preset's training: argparse dest -> value (a switch left off is none)."""
+    given = {dest: getattr(args, dest, None) for dest in TRAIN_FLAGS}
+    return {k: v for k, v in given.items() if v is not None and v is not False}
+
+
 def flag_names(fields) -> str:
     return ", ".join("--" + k.replace("_", "-") for k in fields)
 
@@ -470,28 +488,13 @@ def train_from_args(args) -> TrainResult:
         cfg = replace(cfg, **network)
     except ValueError as exc:  # the config's own checks, named by the flags that were given
         raise UserError(f"{flag_names(network)}: {exc}") from None
-    angle_mix = getattr(args, "angle_mix", None)
-    if angle_mix is not None:
-        if not 0 <= angle_mix <= 1:
-            raise UserError(f"--angle-mix must be between 0 and 1, got {angle_mix:g}")
-        tc = replace(tc, angle_mix=float(angle_mix))
-    partner = getattr(args, "angle_mix_partner", None)
-    if partner is not None:
-        if angle_mix is None:
-            raise UserError("--angle-mix-partner needs --angle-mix F")
-        tc = replace(tc, angle_mix_partner=partner)
-    lr_final = getattr(args, "lr_final", None)
-    if lr_final is not None:
-        if not 0 < lr_final <= tc.lr:
-            raise UserError(f"--lr-final must be above 0 and at most the preset's rate {tc.lr:g}, got {lr_final:g}")
-        tc = replace(tc, lr_final=float(lr_final))
-    input_noise = getattr(args, "input_noise", None)
-    if input_noise is not None:
-        if not 0 <= input_noise <= 1:
-            raise UserError(f"--input-noise must be between 0 and 1 (normalised units), got {input_noise:g}")
-        tc = replace(tc, vector_noise=float(input_noise))
-    if getattr(args, "detach_keypoint_target", False):
-        tc = replace(tc, keypoint_target_detached=True)
+    training = training_overrides(args)
+    if "angle_mix_partner" in training and "angle_mix" not in training:
+        raise UserError("--angle-mix-partner needs --angle-mix F")
+    try:
+        tc = replace(tc, **{TRAIN_FLAGS[k]: v for k, v in training.items()})
+    except ValueError as exc:  # the config's own checks, named by the flags that were given
+        raise UserError(f"{flag_names(training)}: {exc}") from None
     init = None
     if getattr(args, "init", None):
         from console.policy.checkpoint import load_checkpoint, resolve_checkpoint

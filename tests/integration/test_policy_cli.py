@@ -126,10 +126,16 @@ def test_train_sets_the_horizon_the_mask_centroid_and_the_angle_mix(tmp_path, ca
     assert ck.train_summary["train_config"]["angle_mix_partner"] == "other_angle"
     assert ck.train_summary["train_config"]["lr_final"] == 1e-5
     assert ck.train_summary["train_config"]["vector_noise"] == 0.02
-    refused = [(["--angle-mix", "1.5"], "--angle-mix must be between 0 and 1"),
+    from console.cli import build_parser  # the parser offers every mode the trainer has
+    from console.policy.train import MIX_PARTNERS
+
+    for mode in MIX_PARTNERS:
+        assert build_parser().parse_args(["train", "--demos", demos, "--out", "o.pt", "--angle-mix-partner", mode]
+                                         ).angle_mix_partner == mode
+    refused = [(["--angle-mix", "1.5"], "--angle-mix: angle_mix must be between 0 and 1, got 1.5"),
                (["--angle-mix-partner", "other_angle"], "--angle-mix-partner needs --angle-mix F"),
-               (["--lr-final", "0.01"], "--lr-final must be above 0 and at most"),
-               (["--input-noise", "-0.1"], "--input-noise must be between 0 and 1"),
+               (["--lr-final", "0.01"], "--lr-final: lr_final must be above 0 and at most lr 0.001, got 0.01"),
+               (["--input-noise", "-0.1"], "--input-noise: vector_noise must be between 0 and 1 (normalised units), got -0.1"),
                (["--angle-horizon", "0"], "--angle-horizon: angle_horizon must be at least 1 tick, got 0"),
                (["--mask-centroid", "--variant", "no_sam_dam"], "--mask-centroid: mask_centroid needs masks"),
                (["--mask-centroid", "--init", str(out)], "--mask-centroid belong(s) to the network")]
