@@ -84,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     # --- train ------------------------------------------------------------------------------
     t = sub.add_parser("train", help="train the policy on demonstration episodes")
     t.set_defaults(module="console.selection")
-    t.add_argument("--demos", required=True)
+    t.add_argument("--demos", default=None, help="folder of demonstration episodes (required unless --average)")
     t.add_argument("--out", required=True)
     t.add_argument("--variant", default="full", choices=["full", "no_dam", "no_sknet", "no_hlstm", "no_sam_dam"])
     t.add_argument("--preset", default="default", choices=["default", "paper", "tiny"])
@@ -128,6 +128,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the masks of the selection rollouts (default: the console's builtin segmenter)")
     t.add_argument("--select-ticks", type=int, default=300, help="control ticks per selection rollout")
     t.add_argument("--workers", type=int, default=1, help="worker processes for the selection rollouts")
+    t.add_argument("--average", type=str_list, default=None, metavar="CKPT,CKPT,...",
+                   help="train nothing: write the average of these checkpoints' weights to --out (fine-tunes of "
+                   "one another, e.g. a DAgger chain's last rounds; docs/policy.md)")
 
     # --- evaluate ---------------------------------------------------------------------------
     e = sub.add_parser("evaluate", help="closed-loop success rates in the simulator")

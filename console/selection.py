@@ -195,6 +195,12 @@ def check_selection_args(args, candidate_every: int, epochs: int) -> None:
 def run_cli(args) -> int:
     from console.policy.train import preset_configs, train_from_args
 
+    if args.average is not None:
+        from console.policy.soup import average_from_args
+
+        return average_from_args(args)
+    if args.demos is None:
+        raise UserError("train needs --demos DIR (or --average CKPT,CKPT,... to average trained checkpoints)")
     _, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
                            args.candidate_every)
     check_selection_args(args, tc.candidate_every, tc.epochs)

@@ -143,3 +143,41 @@ def test_train_sets_the_horizon_the_mask_centroid_and_the_angle_mix(tmp_path, ca
         assert main(["train", "--demos", demos, "--out", str(tmp_path / f"x{i}.pt"), "--preset", "tiny", *flags]) == 2
         assert message in capsys.readouterr().err
         assert not (tmp_path / f"x{i}.pt").exists()
+
+
+def test_train_average_writes_the_mean_of_fine_tunes_and_refuses_what_cannot_be_averaged(tmp_path, capsys):
+    """--average: every weight of the written checkpoint is the mean of the members' (the runner drives it);
+    checkpoints with their own normalisers (trained apart, not with --init) and training flags are refused,
+    in one line, and nothing is written."""
+    ep = write_demos(tmp_path / "a")[0]
+    base, tuned = tmp_path / "base.pt", tmp_path / "tuned.pt"
+    assert main(["train", "--demos", str(tmp_path / "a"), "--out", str(base), "--preset", "tiny", "--epochs", "1"]) == 0
+    assert main(["train", "--demos", str(tmp_path / "a"), "--out", str(tuned), "--preset", "tiny", "--epochs", "1",
+                 "--init", str(base), "--seed", "3"]) == 0
+    soup = tmp_path / "soup.pt"
+    assert main(["train", "--average", f"{base},{tuned}", "--out", str(soup)]) == 0
+    a, b, s = load_checkpoint(base), load_checkpoint(tuned), load_checkpoint(soup)
+    moved = [k for k in a.state_dict if not torch.equal(a.state_dict[k], b.state_dict[k])]
+    assert moved  # the fine-tune changed weights, so the mean is neither member
+    for k in a.state_dict:
+        assert torch.allclose(s.state_dict[k], (a.state_dict[k] + b.state_dict[k]) / 2, atol=1e-6)
+    assert s.normalizer.to_dict() == a.normalizer.to_dict() and s.config == a.config
+    assert [m["path"] for m in s.train_summary["averaged_from"]] == [str(base), str(tuned)]
+    o = PolicyRunner(s).step(PolicyObservation(masked_depth(ep["masks"], ep["depth"])[0], ep["masks"][0], ep["rgb"][0],
+                                               ep["q"][0], ep["tau"][0], ep["tactile"][0]))
+    assert np.isfinite(o.q_arm_next).all()
+
+    apart = tmp_path / "apart.pt"  # its own normaliser, fitted on other demos
+    write_demos(tmp_path / "b", seed=9, angle_offset=0.3)
+    assert main(["train", "--demos", str(tmp_path / "b"), "--out", str(apart), "--preset", "tiny", "--epochs", "1"]) == 0
+    capsys.readouterr()
+    refused = tmp_path / "refused.pt"
+    for argv, message in [(["--average", f"{base},{apart}"], "normalisers differ"),
+                          (["--average", str(base)], "at least 2 checkpoints"),
+                          (["--average", f"{base},{tuned}", "--demos", str(tmp_path / "a")], "drop --demos"),
+                          (["--average", f"{base},{tmp_path / 'nope.pt'}"], "does not exist"),
+                          ([], "train needs --demos")]:
+        rc = main(["train", *argv, "--out", str(refused)])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and message in err and len(err.splitlines()) == 1, (argv, err)
+        assert not refused.exists()
