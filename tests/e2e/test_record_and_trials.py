@@ -143,7 +143,8 @@ def _record_and_trial(app, page, panels):
 
     page.get_by_role("tab", name="Record").click()
     page.get_by_text(demo.stem).first.wait_for()
-    assert record.choice.value == demo.name
+    # The list's text can reach the page before the refresh picks the new demo: wait for the server's choice.
+    wait_for(lambda: record.choice.value == demo.name, message=lambda: f"Demo dropdown shows {record.choice.value!r}")
     page.get_by_role("button", name="Replay in 3D").click()
     wait_for(lambda: record._replay is not None and len(record._replay.q) == 20)
     assert np.allclose(record._replay.q[-1], q_all[-1], atol=1e-6), "the ghost follows the episode's q_all"
