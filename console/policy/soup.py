@@ -1,8 +1,8 @@
 """The uniform average of several checkpoints' weights (a "model soup", Wortsman et al. 2022).
 
-Why: the DAgger chain's rounds swing by tens of points closed loop while their losses barely move
-(docs/policy.md "Three training seeds"); rounds fine-tuned from one another lie in one basin, and their
-average dresses more steadily than a single round. Only checkpoints of one network with one normaliser
+Why: the DAgger chain's rounds swing by tens of points closed loop while their losses barely move; rounds
+fine-tuned one from another stay close in weight space, and the average of the last three dressed more than
+the last round in every comparison measured (docs/policy.md "Three training seeds"). Only checkpoints of one network with one normaliser
 can be averaged, which is what ``train --init`` gives (it keeps the init's normaliser).
 """
 
@@ -35,17 +35,17 @@ def average_checkpoints(checkpoints: Sequence[Checkpoint]) -> Checkpoint:
 
 
 # What --average replaces: each of these given with it is a mistake (a training run or a selection that would not happen).
-TRAINING_ONLY_FLAGS = {"demos": "--demos", "init": "--init", "resume": "--resume",
-                       "select_by_rollouts": "--select-by-rollouts"}
+TRAINING_ONLY_FLAGS = ("demos", "init", "resume", "select_by_rollouts")
 
 
 def average_from_args(args) -> int:
     """``dressing-console train --average A.pt,B.pt[,...] --out SOUP.pt``: load, check, average, write atomically."""
     from console.policy.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
+    from console.policy.train import flag_names, given_flags
 
-    given = [flag for dest, flag in TRAINING_ONLY_FLAGS.items() if getattr(args, dest, None) not in (None, False)]
+    given = given_flags(args, TRAINING_ONLY_FLAGS)
     if given:
-        raise UserError(f"--average trains nothing; drop {', '.join(given)}")
+        raise UserError(f"--average trains nothing; drop {flag_names(given)}")
     soup = average_checkpoints([load_checkpoint(resolve_checkpoint(p)) for p in args.average])
     path = save_checkpoint(args.out, soup)
     print(f"averaged {len(args.average)} checkpoints ({', '.join(args.average)}) into {path}")

@@ -454,11 +454,16 @@ def run_cli(args) -> int:
     return 0
 
 
+def given_flags(args, dests) -> dict:
+    """The flags among ``dests`` (argparse dests) that the command line gave: dest -> value (a switch left off,
+    or an option left at None, is not given)."""
+    given = {dest: getattr(args, dest, None) for dest in dests}
+    return {k: v for k, v in given.items() if v is not None and v is not False}
+
+
 def network_overrides(args) -> dict:
     """The command line's changes to the preset's network: ``PolicyConfig`` field -> value (it checks them)."""
-    given = {"temperature": getattr(args, "temperature", None), "angle_horizon": getattr(args, "angle_horizon", None),
-             "mask_centroid": True if getattr(args, "mask_centroid", False) else None}
-    return {k: v for k, v in given.items() if v is not None}
+    return given_flags(args, ("temperature", "angle_horizon", "mask_centroid"))
 
 
 # The command line's training flags: argparse dest -> the TrainConfig field it sets (it checks them).
@@ -467,9 +472,8 @@ TRAIN_FLAGS = {"angle_mix": "angle_mix", "angle_mix_partner": "angle_mix_partner
 
 
 def training_overrides(args) -> dict:
-    """The command line's changes to the preset's training: argparse dest -> value (a switch left off is none)."""
-    given = {dest: getattr(args, dest, None) for dest in TRAIN_FLAGS}
-    return {k: v for k, v in given.items() if v is not None and v is not False}
+    """The command line's changes to the preset's training: argparse dest -> value."""
+    return given_flags(args, TRAIN_FLAGS)
 
 
 def flag_names(fields) -> str:

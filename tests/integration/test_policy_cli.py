@@ -170,11 +170,15 @@ def test_train_average_writes_the_mean_of_fine_tunes_and_refuses_what_cannot_be_
     apart = tmp_path / "apart.pt"  # its own normaliser, fitted on other demos
     write_demos(tmp_path / "b", seed=9, angle_offset=0.3)
     assert main(["train", "--demos", str(tmp_path / "b"), "--out", str(apart), "--preset", "tiny", "--epochs", "1"]) == 0
+    other = tmp_path / "other.pt"  # the same demos and normaliser, another network
+    assert main(["train", "--demos", str(tmp_path / "a"), "--out", str(other), "--preset", "tiny", "--epochs", "1",
+                 "--variant", "no_sknet"]) == 0
     capsys.readouterr()
     refused = tmp_path / "refused.pt"
     for argv, message in [(["--average", f"{base},{apart}"], "normalisers differ"),
+                          (["--average", f"{base},{other}"], "networks differ"),
                           (["--average", str(base)], "at least 2 checkpoints"),
-                          (["--average", f"{base},{tuned}", "--demos", str(tmp_path / "a")], "drop --demos"),
+                          (["--average", f"{base},{tuned}", "--demos", str(tmp_path / "a"), "--resume"], "drop --demos, --resume"),
                           (["--average", f"{base},{tmp_path / 'nope.pt'}"], "does not exist"),
                           ([], "train needs --demos")]:
         rc = main(["train", *argv, "--out", str(refused)])
