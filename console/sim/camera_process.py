@@ -55,7 +55,11 @@ class CameraProcess:
                                  name="sim-camera-render", daemon=True)
         self._proc.start()
         child.close()
-        if not self._conn.poll(START_TIMEOUT_S) or self._conn.recv() != "ready":
+        try:
+            ready = self._conn.poll(START_TIMEOUT_S) and self._conn.recv() == "ready"
+        except EOFError:  # the child died while starting (or was ended with the interpreter)
+            ready = False
+        if not ready:
             self.close()
             raise RuntimeError("the sim camera process did not start")
 

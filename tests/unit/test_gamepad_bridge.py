@@ -127,7 +127,17 @@ def test_pad_jogs_toggles_records_and_observers_are_refused(console):
     intent = jogs[-1][0]
     assert intent.client_id == ctrl.id and intent.jog.hand == "both" and intent.pattern.value == "parallel"
     assert intent.jog.displacement == pytest.approx([step, 0.0, 0.0]), "full tilt = one panel step per tick"
-    _wait(lambda: app.loop.bus.latest().thumb_tips[0, 0] - start[0, 0] > 0.01)
+
+    def held_until_moved() -> bool:
+        # The deadman stops a jog 0.15 s after its last report, and a starved loop may tick only once in that
+        # time: keep the stick held (as the page does) until the server's state shows the hands moved.
+        nonlocal seq
+        seq += 1
+        ctrl.send(report(seq, ly=-1.0))
+        time.sleep(ctrl.bridge.period_s)  # the page's pace: the bridge drops jogs from a burst
+        return app.loop.bus.latest().thumb_tips[0, 0] - start[0, 0] > 0.01
+
+    _wait(held_until_moved, timeout=30.0)
     moved = app.loop.bus.latest().thumb_tips - start
     assert moved[1, 0] > 0.01, "parallel: both hands move forward"
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from console.sim.camera_process import CameraProcess
 from console.sim.render import Renderer
@@ -24,3 +25,9 @@ def test_the_camera_process_renders_the_same_frame_as_the_thread(robot_model):
     finally:
         proc.close()
     assert not proc.alive
+
+
+def test_a_child_that_dies_while_starting_is_a_failed_start(tmp_path):
+    # The sim then renders in its own thread; an EOFError here would kill its camera thread instead.
+    with pytest.raises(RuntimeError, match="did not start"):
+        CameraProcess(tmp_path / "missing.urdf", 64, 48)
