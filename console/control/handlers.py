@@ -130,7 +130,7 @@ def start_refusal(loop: ControlLoop, prompts: PromptSet | None) -> str | None:
     need = loop.safety.config.min_perception_hz
     rate = loop.perception.rate_hz() if loop.perception is not None else 0.0
     if rate < need:
-        return f"perception runs at {rate:.1f} Hz, the policy needs {need:.0f} Hz (a faster segmenter or a GPU)"
+        return f"perception runs at {rate:.1f} Hz, the policy needs {need:g} Hz (a faster segmenter or a GPU)"
     return None
 
 

@@ -33,11 +33,12 @@ from tests.e2e.conftest import wait_for
 pytestmark = pytest.mark.e2e
 
 # Lenient limits: the run only has to start and record a few ticks before the test stops it, and a
-# software-rendering browser on 2 cores slows perception far below the real minimum rate (the rules
-# have their own tests in tests/integration/test_safety_rules.py).
+# software-rendering browser on 2 cores slows perception far below the real minimum rate, so no rate is
+# required to start (a loaded CI box measured 0.4 Hz); the rules have their own tests in
+# tests/integration/test_safety_rules.py and test_slow_perception.py.
 LENIENT = ConsoleConfig(safety=SafetyConfig(workspace_min=(-1.0, -1.0, 0.0), workspace_max=(2.0, 1.0, 2.0),
                                             stale_perception_ms=2000.0, overrun_ticks=20.0,
-                                            min_perception_hz=0.5))
+                                            min_perception_hz=0.0))
 
 
 def sha256(path) -> str:
