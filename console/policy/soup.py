@@ -12,7 +12,8 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 from console.errors import UserError
-from console.policy.checkpoint import Checkpoint
+from console.policy.checkpoint import Checkpoint, load_checkpoint, resolve_checkpoint, save_checkpoint
+from console.policy.train import flag_names, given_flags
 
 
 def average_checkpoints(checkpoints: Sequence[Checkpoint]) -> Checkpoint:
@@ -40,9 +41,6 @@ TRAINING_ONLY_FLAGS = ("demos", "init", "resume", "select_by_rollouts")
 
 def average_from_args(args) -> int:
     """``dressing-console train --average A.pt,B.pt[,...] --out SOUP.pt``: load, check, average, write atomically."""
-    from console.policy.checkpoint import load_checkpoint, resolve_checkpoint, save_checkpoint
-    from console.policy.train import flag_names, given_flags
-
     given = given_flags(args, TRAINING_ONLY_FLAGS)
     if given:
         raise UserError(f"--average trains nothing; drop {flag_names(given)}")

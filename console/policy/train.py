@@ -449,11 +449,6 @@ def preset_configs(preset: str, variant: str = "full", epochs: int | None = None
     return cfg, replace(tc, seed=seed)
 
 
-def run_cli(args) -> int:
-    train_from_args(args)
-    return 0
-
-
 def given_flags(args, dests) -> dict:
     """The flags among ``dests`` (argparse dests) that the command line gave: dest -> value (a switch left off,
     or an option left at None, is not given)."""
