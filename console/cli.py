@@ -80,6 +80,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "with the expert, and the expert's command is recorded as the label")
     d.add_argument("--expert-weight", type=float, default=0.5, metavar="W",
                    help="with --policy: the expert's share of the executed command, 0-1 (default 0.5)")
+    d.add_argument("--opening", default="foot", choices=["foot", "sock"],
+                   help="how wide the expert opens the sock: foot, a margin over this foot's need (default); sock, "
+                   "the sock's working width on every foot (docs/sim.md \"The demos' opening\")")
 
     # --- train ------------------------------------------------------------------------------
     t = sub.add_parser("train", help="train the policy on demonstration episodes")
@@ -114,6 +117,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--input-noise", type=float, default=None, metavar="S",
                    help="std of the Gaussian noise on the normalised angle, torque and tactile inputs while "
                    "training (default: the preset's 0.1; docs/policy.md measured 0.02)")
+    t.add_argument("--episodes-per-epoch", type=int, default=None, metavar="N",
+                   help="draw N episodes afresh for each epoch (default: all), so a fine-tune on aggregated "
+                   "rollouts costs the same every round")
     t.add_argument("--detach-keypoint-target", action="store_true",
                    help="the keypoint term does not pull the encoder's keypoints toward the predicted ones")
     t.add_argument("--init", default=None, metavar="CKPT",

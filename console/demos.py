@@ -36,7 +36,7 @@ from console.perception.oracle import oracle_masks
 from console.perception.segmenter import Segmenter, make_segmenter
 from console.robot.state import OBJECTS, ObjectId
 from console.sim.evaluate import observe
-from console.sim.expert import ScriptedExpert
+from console.sim.expert import OPENINGS, ScriptedExpert
 from console.sim.judge import Judge
 from console.sim.render import check_width, image_height, relative_inverse_depth
 from console.sim.scene import SceneCondition
@@ -122,17 +122,18 @@ class CommandPerturbation:
 
 def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: int, ticks: int,
                 image_width: int, segmented: SegmentedMasks | None = None,
-                perturb_rad: float = 0.0, driver=None,
-                expert_weight: float = DEFAULT_EXPERT_WEIGHT) -> Iterator[tuple[EpisodeFrame, object]]:
+                perturb_rad: float = 0.0, driver=None, expert_weight: float = DEFAULT_EXPERT_WEIGHT,
+                opening: str = "foot") -> Iterator[tuple[EpisodeFrame, object]]:
     """The frames of one expert demo (and each tick's WorldStep). The image is the camera's view at
     the start of the tick, the command the expert's answer to it; q/tau are measured then too.
     Masks from ``segmented`` (a fresh one per demo), else the oracle's. ``perturb_rad`` > 0 executes
     each command with a ``CommandPerturbation`` of that std on the arm joints (the label stays clean).
     ``driver`` (a controller: ``reset(condition, seed)``, ``act(observation)``) makes it a labelled
     rollout: the arms execute ``expert_weight`` x the expert's command + the rest x the driver's, and
-    the label is the expert's command limited to one tick's reach from the measured arm."""
+    the label is the expert's command limited to one tick's reach from the measured arm. ``opening``: how
+    wide the expert opens the sock (console/sim/expert.py OPENINGS)."""
     step = world.reset(condition, seed)
-    expert = ScriptedExpert(model, condition, seed)
+    expert = ScriptedExpert(model, condition, seed, opening=opening)
     arm = model.arm_indices
     perturb = CommandPerturbation(len(arm), perturb_rad, seed) if perturb_rad > 0 else None
     if driver is not None:
@@ -169,8 +170,11 @@ def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: in
 
 
 def demo_meta(model, condition: SceneCondition, seed: int, masks: str = "oracle", perturb_rad: float = 0.0,
-              policy: str | None = None, expert_weight: float = DEFAULT_EXPERT_WEIGHT) -> EpisodeMeta:
+              policy: str | None = None, expert_weight: float = DEFAULT_EXPERT_WEIGHT,
+              opening: str = "foot") -> EpisodeMeta:
     perturbed = f", commands executed with {perturb_rad:g} rad joint noise (labels clean)" if perturb_rad > 0 else ""
+    if opening != "foot":
+        perturbed += f", the expert opening the sock to the {opening}'s width"
     if policy is not None:
         perturbed += (f", arms driven by policy {policy} blended with the expert at weight {expert_weight:g} "
                       "(labels: the expert's commands)")
@@ -183,12 +187,14 @@ def demo_meta(model, condition: SceneCondition, seed: int, masks: str = "oracle"
 def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ticks: int = DEMO_TICKS,
                 model=None, progress=print, masks: str = DEFAULT_MASKS,
                 segmenter_factory: Callable[[], Segmenter] | None = None, perturb_rad: float = 0.0,
-                policy: str | None = None, expert_weight: float = DEFAULT_EXPERT_WEIGHT) -> list[Path]:
+                policy: str | None = None, expert_weight: float = DEFAULT_EXPERT_WEIGHT,
+                opening: str = "foot") -> list[Path]:
     """Write ``count`` demos into ``out`` (created); returns the files. Each file is committed whole.
 
     ``masks``: "oracle" or a segmenter name ("builtin"); ``segmenter_factory`` builds that segmenter
     (default: the registered backend of that name). ``policy`` (a checkpoint, "shipped") makes them
-    labelled rollouts (``demo_frames``'s driver), the policy seeing the masks ``masks`` names."""
+    labelled rollouts (``demo_frames``'s driver), the policy seeing the masks ``masks`` names. ``opening``:
+    how wide the expert opens the sock (console/sim/expert.py OPENINGS)."""
     from console.data.episodes import EpisodeWriter
 
     if masks not in MASK_SOURCES:
@@ -201,6 +207,8 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
         raise UserError(f"--perturb must be between 0 and {MAX_PERTURB_RAD} rad, got {perturb_rad:g}")
     if not 0.0 <= expert_weight <= 1.0:
         raise UserError(f"--expert-weight must be between 0 and 1, got {expert_weight:g}")
+    if opening not in OPENINGS:
+        raise UserError(f"--opening must be one of {', '.join(OPENINGS)}, got {opening!r}")
     width = check_width(image_width)
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -220,13 +228,13 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
     for i, (cond, s) in enumerate(demo_conditions(count, seed)):
         kind = "demo" if policy is None else "rollout"  # rollouts can share a folder with the demos
         path = out / f"{kind}_{i:03d}_angle{int(cond.foot_angle_deg)}_seed{s}.h5"
-        meta = demo_meta(model, cond, s, masks, perturb_rad, policy, expert_weight)
+        meta = demo_meta(model, cond, s, masks, perturb_rad, policy, expert_weight, opening)
         segmented = None if masks == "oracle" else SegmentedMasks(masks, segmenter_factory)
         judge = Judge(ticks)
         writer = EpisodeWriter(path, meta)
         try:
             for frame, step in demo_frames(model, world, cond, s, ticks, width, segmented, perturb_rad, driver,
-                                           expert_weight):
+                                           expert_weight, opening):
                 writer.append(frame)
                 judge.observe(step)
             result = judge.result()
@@ -253,5 +261,5 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
 def run_cli(args) -> int:
     write_demos(Path(args.out), int(args.count), int(args.seed), int(args.image_size), int(args.ticks),
                 masks=args.masks, perturb_rad=float(args.perturb), policy=args.policy,
-                expert_weight=float(args.expert_weight))
+                expert_weight=float(args.expert_weight), opening=args.opening)
     return 0

@@ -96,6 +96,9 @@ class TrainConfig:
     # Save a candidate checkpoint every K epochs (<out stem>.candidates/), for closed-loop selection
     # (console/selection.py): held-out loss does not rank checkpoints by closed-loop success. 0 = none.
     candidate_every: int = 0
+    # Episodes drawn (uniformly, afresh) for each epoch; 0 = all of them. Fine-tuning on aggregated labelled
+    # rollouts otherwise costs more every round (docs/policy.md "A fine-tune of bounded cost").
+    episodes_per_epoch: int = 0
 
     def __post_init__(self):
         """The ranges behind the command line's training flags (``train_from_args`` names the flag)."""
@@ -107,6 +110,8 @@ class TrainConfig:
             raise ValueError(f"lr_final must be above 0 and at most lr {self.lr:g}, got {self.lr_final:g}")
         if not 0 <= self.vector_noise <= 1:
             raise ValueError(f"vector_noise must be between 0 and 1 (normalised units), got {self.vector_noise:g}")
+        if self.episodes_per_epoch < 0:
+            raise ValueError(f"episodes_per_epoch must be 0 (all) or more, got {self.episodes_per_epoch}")
 
     @property
     def augmentation(self) -> Augmentation:
@@ -365,8 +370,8 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
             group["lr"] = learning_rate(tc, epoch)
         sums = dict.fromkeys((*TERMS, "total"), 0.0)
         count = 0
-        order = torch.from_numpy(rng.permutation(n))
-        for b0 in range(0, n, tc.batch_size):
+        order = torch.from_numpy(rng.permutation(n)[:tc.episodes_per_epoch or n])
+        for b0 in range(0, len(order), tc.batch_size):
             idx = order[b0 : b0 + tc.batch_size]
             clean = {k: v[idx] for k, v in train_data.items()}
             partner = None
@@ -391,7 +396,7 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
         train_terms = {k: v / count for k, v in sums.items()}
         held = evaluate(model, held_data, tc) if held_data is not None else None
         score = held["total"] if held else evaluate(model, train_data, tc)["total"]
-        history.append({"epoch": epoch + 1, "train": train_terms, "held_out": held})
+        history.append({"epoch": epoch + 1, "episodes": len(order), "train": train_terms, "held_out": held})
         if score < best_loss:
             best_loss, best_epoch = score, epoch + 1
             save_checkpoint(out, checkpoint_at(epoch + 1, best_loss, held))
@@ -463,7 +468,8 @@ def network_overrides(args) -> dict:
 
 # The command line's training flags: argparse dest -> the TrainConfig field it sets (it checks them).
 TRAIN_FLAGS = {"angle_mix": "angle_mix", "angle_mix_partner": "angle_mix_partner", "lr_final": "lr_final",
-               "input_noise": "vector_noise", "detach_keypoint_target": "keypoint_target_detached"}
+               "input_noise": "vector_noise", "detach_keypoint_target": "keypoint_target_detached",
+               "episodes_per_epoch": "episodes_per_epoch"}
 
 
 def training_overrides(args) -> dict:
@@ -478,7 +484,8 @@ def flag_names(fields) -> str:
 def train_from_args(args) -> TrainResult:
     """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]
     [--no-augment] [--candidate-every K] [--init CKPT] [--temperature T] [--angle-horizon H] [--mask-centroid]
-    [--angle-mix F] [--angle-mix-partner P] [--lr-final R] [--input-noise S] [--detach-keypoint-target]``
+    [--angle-mix F] [--angle-mix-partner P] [--lr-final R] [--input-noise S] [--detach-keypoint-target]
+    [--episodes-per-epoch N]``
     (closed-loop selection is added above, in console/selection.py)."""
     cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
                              args.candidate_every, args.angle_output)

@@ -36,6 +36,10 @@ APPROACH_START_M, APPROACH_END_M = -0.15, -0.05  # arc length of the opening cen
 STRETCH_OVER_REQUIRED = 1.12  # the expert's opening width over the largest required width
 MIN_STRETCH_OVER_REQUIRED = 1.05  # a tight sock (a wide foot) is stretched less, never below this margin
 WORKING_FOOT_CM = 24.0  # the smallest foot of the sock's size (paper: 24-26 cm)
+# How wide the expert opens the sock: "foot", the margin over this foot's need (capped at the sock's working
+# width); "sock", the sock's working width on every foot, as a person opens a sock to what it takes, more
+# only where a foot needs it (docs/sim.md "The demos' opening and the larger feet").
+OPENINGS = ("foot", "sock")
 FINAL_OVERSHOOT_M = 0.006  # the slide aims this far past the end of the sock path
 FEEDBACK_GAIN = 0.3  # of the measured thumb-tip error added to the aim each tick, from the stretch on
 FEEDBACK_MAX_M = 0.02  # the most the aim moves off the plan
@@ -98,8 +102,11 @@ class ScriptedExpert:
     """The expert for one episode: ``act(step)`` -> joint targets (n,) each tick, then it holds."""
 
     def __init__(self, model, condition: SceneCondition, seed: int = 0, knobs: ExpertKnobs | None = None,
-                 ik: DualArmIK | None = None, variation: TrialVariation | None = None) -> None:
+                 ik: DualArmIK | None = None, variation: TrialVariation | None = None, opening: str = "foot") -> None:
+        if opening not in OPENINGS:
+            raise ValueError(f"unknown opening {opening!r}; choose one of {', '.join(OPENINGS)}")
         self.model = model
+        self.opening = opening
         self.ik = ik or DualArmIK(model)
         self.knobs = knobs or ExpertKnobs()
         self.reset(condition, seed, variation)
@@ -137,9 +144,12 @@ class ScriptedExpert:
         """The stretched opening's width: the usual margin over this foot's widest girth, but no wider
         than the sock's working width (the usual margin over the smallest foot of its size) as long as
         a 5 % margin remains. The one sock then pulls about equally on the thumbs on 24-26 cm feet (the
-        paper's 19-22 N); a smaller foot needs, and gets, a narrower opening."""
+        paper's 19-22 N); a smaller foot needs, and gets, a narrower opening. With the "sock" opening every
+        foot gets the working width, or the 5 % margin where that is wider."""
         need = self.foot.max_required_width
         working = STRETCH_OVER_REQUIRED * FootModel(WORKING_FOOT_CM / 100.0, self.foot.angle_rad).max_required_width
+        if self.opening == "sock":
+            return max(working, MIN_STRETCH_OVER_REQUIRED * need)
         return max(min(STRETCH_OVER_REQUIRED * need, working), MIN_STRETCH_OVER_REQUIRED * need)
 
     @property

@@ -119,13 +119,14 @@ def test_train_sets_the_horizon_the_mask_centroid_and_the_angle_mix(tmp_path, ca
     demos, out = str(tmp_path / "demos"), tmp_path / "mixed.pt"
     assert main(["train", "--demos", demos, "--out", str(out), "--preset", "tiny", "--epochs", "1",
                  "--angle-horizon", "5", "--mask-centroid", "--angle-mix", "0.5", "--angle-mix-partner", "other_angle",
-                 "--lr-final", "1e-5", "--input-noise", "0.02"]) == 0
+                 "--lr-final", "1e-5", "--input-noise", "0.02", "--episodes-per-epoch", "2"]) == 0
     ck = load_checkpoint(out)
     assert ck.config.angle_horizon == 5 and ck.config.mask_centroid is True
     assert ck.train_summary["train_config"]["angle_mix"] == 0.5
     assert ck.train_summary["train_config"]["angle_mix_partner"] == "other_angle"
     assert ck.train_summary["train_config"]["lr_final"] == 1e-5
     assert ck.train_summary["train_config"]["vector_noise"] == 0.02
+    assert ck.train_summary["train_config"]["episodes_per_epoch"] == 2
     from console.cli import build_parser  # the parser offers every mode the trainer has
     from console.policy.train import MIX_PARTNERS
 
@@ -136,6 +137,7 @@ def test_train_sets_the_horizon_the_mask_centroid_and_the_angle_mix(tmp_path, ca
                (["--angle-mix-partner", "other_angle"], "--angle-mix-partner needs --angle-mix F"),
                (["--lr-final", "0.01"], "--lr-final: lr_final must be above 0 and at most lr 0.001, got 0.01"),
                (["--input-noise", "-0.1"], "--input-noise: vector_noise must be between 0 and 1 (normalised units), got -0.1"),
+               (["--episodes-per-epoch", "-1"], "--episodes-per-epoch: episodes_per_epoch must be 0 (all) or more, got -1"),
                (["--angle-horizon", "0"], "--angle-horizon: angle_horizon must be at least 1 tick, got 0"),
                (["--mask-centroid", "--variant", "no_sam_dam"], "--mask-centroid: mask_centroid needs masks"),
                (["--mask-centroid", "--init", str(out)], "--mask-centroid belong(s) to the network")]

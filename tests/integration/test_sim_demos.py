@@ -126,6 +126,28 @@ def test_perturbed_demos_execute_noisy_commands_but_record_the_experts_own(tmp_p
     assert "--perturb" in capsys.readouterr().err and not (tmp_path / "bad").exists()
 
 
+def test_demos_opened_to_the_socks_width_stretch_it_further_on_the_19_cm_foot(tmp_path, capsys):
+    """The opening shows in the thumbs' tactile force: the sock's hoop tension grows with its stretch."""
+    def stretch_force(folder, *extra):
+        assert main(["demos", "--count", "1", "--out", str(folder), "--image-size", "64", "--ticks", "80",
+                     "--masks", "oracle", *extra]) == 0
+        with h5py.File(next(folder.glob("*.h5"))) as f:
+            return float(f["frames"]["tactile"][70:].max()), json.loads(f.attrs["meta"])
+
+    foot, meta_foot = stretch_force(tmp_path / "foot")
+    sock, meta_sock = stretch_force(tmp_path / "sock", "--opening", "sock")
+    assert sock > foot + 5.0, (foot, sock)  # 2 cm wider: about 9 N more on each thumb
+    assert "opening the sock to the sock's width" in meta_sock["notes"]
+    assert "opening" not in meta_foot["notes"]
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["demos", "--count", "1", "--out", str(tmp_path / "bad"), "--opening", "wide"])
+    assert "--opening" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+    with pytest.raises(UserError, match="--opening must be one of foot, sock, got 'wide'"):
+        write_demos(tmp_path / "bad", 1, opening="wide")
+    assert not (tmp_path / "bad").exists()
+
+
 def test_labelled_rollouts_execute_the_policy_blend_and_record_the_experts_command(tmp_path, capsys, robot_model):
     """DAgger: a policy drives the arms (blended with the expert), the label is the expert's command.
     Through the gather (its first 25 ticks, a joint-space blend) the expert reads neither the arm nor the

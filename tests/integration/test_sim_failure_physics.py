@@ -45,17 +45,21 @@ def world(robot_model):
     return DressingWorld(robot_model)
 
 
-@pytest.fixture(scope="module")
-def demo_targets(robot_model, world):
+def expert_demo(robot_model, world, opening: str = "foot") -> np.ndarray:
     """The expert's joint targets on the nominal 19 cm, 40 deg trial (it dresses it)."""
     step = world.reset(DEMO, 0, variation=NOMINAL)
-    expert = ScriptedExpert(robot_model, DEMO, 0, variation=NOMINAL)
+    expert = ScriptedExpert(robot_model, DEMO, 0, variation=NOMINAL, opening=opening)
     targets = []
     for _ in range(EPISODE_TICKS):
         targets.append(expert.act(step))
         step = world.step(targets[-1])
     assert step.sock.failure is None and step.sock.phase.name == "DONE"
     return np.array(targets)
+
+
+@pytest.fixture(scope="module")
+def demo_targets(robot_model, world):
+    return expert_demo(robot_model, world)
 
 
 def large_feet_specs():
@@ -100,3 +104,17 @@ def test_the_replayed_demo_still_dresses_the_19_cm_foot(robot_model, world, demo
     assert sum(r.dress_success for r in results) >= 4, [r.failure for r in results]
     # what it misses there is a foot placed off its line (the trial's placement), never the sock
     assert {r.failure for r in results} <= {None, "misaligned_approach"}, [r.failure for r in results]
+
+
+def test_a_demo_opened_to_the_socks_width_is_no_longer_held_by_the_larger_heels(robot_model, world):
+    """The other opening (demos --opening sock): the 19 cm demo already opens as wide as the 24 cm foot needs.
+    Replayed, no larger heel holds it; what it still misses is the foot it cannot see (placed off its line, a
+    longer path to the ankle), so about half of these trials: docs/sim.md "The demos' opening"."""
+    replay = DemoReplay(expert_demo(robot_model, world, opening="sock"))
+    specs = [EpisodeSpec(SceneCondition(foot_length_cm=L, foot_angle_deg=40.0), seed)
+             for L in LARGE_FEET_CM for seed in range(1, 7)]
+    results = [run_spec(world, replay, spec).judge for spec in specs]
+    dressed = sum(r.dress_success for r in results)
+    failures = Counter(r.failure for r in results if r.failure)
+    assert 0.3 * len(specs) <= dressed <= 0.8 * len(specs), (dressed, failures)  # measured 16 of 30
+    assert failures["heel_catch"] <= 1, failures

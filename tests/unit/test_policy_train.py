@@ -162,6 +162,19 @@ def test_bounds_come_from_the_training_split_only(tmp_path):
         ck.normalizer.low["tactile"], everything.low["tactile"])
 
 
+def test_episodes_per_epoch_draws_that_many_episodes_afresh_for_each_epoch(tmp_path):
+    ds = tiny_dataset(n=3)
+    tc = replace(TC, epochs=2, held_out=0, batch_size=1)
+    bounded = train(CFG, ds, tmp_path / "b.pt", replace(tc, episodes_per_epoch=2), progress=False)
+    full = train(CFG, ds, tmp_path / "f.pt", tc, progress=False)
+    assert [h["episodes"] for h in bounded.history] == [2, 2]
+    assert [h["episodes"] for h in full.history] == [3, 3]
+    assert [h["episodes"] for h in train(CFG, ds, tmp_path / "m.pt", replace(tc, episodes_per_epoch=9),
+                                         progress=False).history] == [3, 3]  # more than there are: all
+    with pytest.raises(ValueError, match="episodes_per_epoch must be 0 \\(all\\) or more, got -1"):
+        replace(tc, episodes_per_epoch=-1)
+
+
 def test_resume_continues_exactly_where_it_stopped(tmp_path):
     ds = tiny_dataset(n=3)
     tc = replace(TC, epochs=3)

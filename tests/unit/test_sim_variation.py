@@ -201,3 +201,21 @@ def test_the_expert_stretches_a_tight_sock_less_but_wide_enough(robot_model):
     assert strain < tight.full_width / tight.rest_width - 1.0 < usual_strain - 0.1
     loose = ScriptedExpert(robot_model, COND, 0, variation=replace(NOMINAL, grip_rest_width_scale=1.05))
     assert loose.full_width == pytest.approx(STRETCH_OVER_REQUIRED * loose.foot.max_required_width)
+
+
+def test_the_sock_opening_is_the_socks_working_width_on_every_foot_and_wider_only_where_a_foot_needs_it(robot_model):
+    from console.sim.expert import MIN_STRETCH_OVER_REQUIRED, ScriptedExpert
+
+    def expert(length_cm, opening, **shape):
+        cond = SceneCondition(foot_length_cm=length_cm, foot_angle_deg=40.0, **shape)
+        return ScriptedExpert(robot_model, cond, 0, variation=NOMINAL, opening=opening)
+
+    small, working = expert(19.0, "sock"), expert(24.0, "sock")
+    assert small.full_width == pytest.approx(working.full_width)  # the same sock, opened the same way
+    assert expert(19.0, "foot").full_width < small.full_width - 0.015  # the foot's opening: 2 cm narrower
+    assert expert(24.0, "foot").full_width == pytest.approx(working.full_width)
+    wide = expert(26.5, "sock", foot_breadth_ratio=0.41, foot_height_scale=1.1)
+    assert wide.full_width == pytest.approx(MIN_STRETCH_OVER_REQUIRED * wide.foot.max_required_width)
+    assert wide.full_width > working.full_width
+    with pytest.raises(ValueError, match="unknown opening 'wide'; choose one of foot, sock"):
+        expert(19.0, "wide")
