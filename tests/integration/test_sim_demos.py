@@ -146,6 +146,11 @@ def test_demos_opened_to_the_socks_width_stretch_it_further_on_the_19_cm_foot(tm
     with pytest.raises(UserError, match="--opening must be one of foot, sock, got 'wide'"):
         write_demos(tmp_path / "bad", 1, opening="wide")
     assert not (tmp_path / "bad").exists()
+    from console.cli import build_parser  # the parser offers every opening the expert has
+    from console.sim.expert import OPENINGS
+
+    for opening in OPENINGS:
+        assert build_parser().parse_args(["demos", "--out", "d", "--opening", opening]).opening == opening
 
 
 def test_labelled_rollouts_execute_the_policy_blend_and_record_the_experts_command(tmp_path, capsys, robot_model):

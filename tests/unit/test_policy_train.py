@@ -162,7 +162,7 @@ def test_bounds_come_from_the_training_split_only(tmp_path):
         ck.normalizer.low["tactile"], everything.low["tactile"])
 
 
-def test_episodes_per_epoch_draws_that_many_episodes_afresh_for_each_epoch(tmp_path):
+def test_episodes_per_epoch_trains_each_epoch_on_that_many_episodes(tmp_path):
     ds = tiny_dataset(n=3)
     tc = replace(TC, epochs=2, held_out=0, batch_size=1)
     bounded = train(CFG, ds, tmp_path / "b.pt", replace(tc, episodes_per_epoch=2), progress=False)
