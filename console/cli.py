@@ -83,6 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--opening", default="foot", choices=["foot", "sock"],
                    help="how wide the expert opens the sock: foot, a margin over this foot's need (default); sock, "
                    "the sock's working width on every foot (docs/sim.md \"The demos' opening\")")
+    d.add_argument("--placement", default="mark", choices=["mark", "spread"],
+                   help="where the foot is put down: mark, the heel on the footrest's mark (default); spread, the heel "
+                   "up to 6 cm nearer the robot or 2 cm further away, so the 19 cm foot's toes reach where larger feet's are")
 
     # --- train ------------------------------------------------------------------------------
     t = sub.add_parser("train", help="train the policy on demonstration episodes")

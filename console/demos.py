@@ -40,6 +40,7 @@ from console.sim.expert import OPENINGS, ScriptedExpert
 from console.sim.judge import Judge
 from console.sim.render import check_width, image_height, relative_inverse_depth
 from console.sim.scene import SceneCondition
+from console.sim.variation import PLACEMENTS, draw_variation, placed
 from console.sim.world import DressingWorld
 
 DEMO_ANGLES = (30.0, 40.0, 50.0)
@@ -123,7 +124,7 @@ class CommandPerturbation:
 def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: int, ticks: int,
                 image_width: int, segmented: SegmentedMasks | None = None,
                 perturb_rad: float = 0.0, driver=None, expert_weight: float = DEFAULT_EXPERT_WEIGHT,
-                opening: str = "foot") -> Iterator[tuple[EpisodeFrame, object]]:
+                opening: str = "foot", placement: str = "mark") -> Iterator[tuple[EpisodeFrame, object]]:
     """The frames of one expert demo (and each tick's WorldStep). The image is the camera's view at
     the start of the tick, the command the expert's answer to it; q/tau are measured then too.
     Masks from ``segmented`` (a fresh one per demo), else the oracle's. ``perturb_rad`` > 0 executes
@@ -131,9 +132,11 @@ def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: in
     ``driver`` (a controller: ``reset(condition, seed)``, ``act(observation)``) makes it a labelled
     rollout: the arms execute ``expert_weight`` x the expert's command + the rest x the driver's, and
     the label is the expert's command limited to one tick's reach from the measured arm. ``opening``: how
-    wide the expert opens the sock (console/sim/expert.py OPENINGS)."""
-    step = world.reset(condition, seed)
-    expert = ScriptedExpert(model, condition, seed, opening=opening)
+    wide the expert opens the sock (console/sim/expert.py OPENINGS); ``placement``: where the foot is put
+    down (console/sim/variation.py PLACEMENTS)."""
+    variation = placed(draw_variation(condition, seed), placement, seed)
+    step = world.reset(condition, seed, variation=variation)
+    expert = ScriptedExpert(model, condition, seed, variation=variation, opening=opening)
     arm = model.arm_indices
     perturb = CommandPerturbation(len(arm), perturb_rad, seed) if perturb_rad > 0 else None
     if driver is not None:
@@ -171,10 +174,14 @@ def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: in
 
 def demo_meta(model, condition: SceneCondition, seed: int, masks: str = "oracle", perturb_rad: float = 0.0,
               policy: str | None = None, expert_weight: float = DEFAULT_EXPERT_WEIGHT,
-              opening: str = "foot") -> EpisodeMeta:
+              opening: str = "foot", placement: str = "mark") -> EpisodeMeta:
     perturbed = f", commands executed with {perturb_rad:g} rad joint noise (labels clean)" if perturb_rad > 0 else ""
     if opening != "foot":
         perturbed += f", the expert opening the sock to the {opening}'s width"
+    if placement != "mark":
+        heel_x = placed(draw_variation(condition, seed), placement, seed).heel_offset_m[0]
+        perturbed += (f", the foot put down {placement} (heel {100 * heel_x:+.1f} cm from the footrest's "
+                      "mark, negative toward the robot)")
     if policy is not None:
         perturbed += (f", arms driven by policy {policy} blended with the expert at weight {expert_weight:g} "
                       "(labels: the expert's commands)")
@@ -188,13 +195,14 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
                 model=None, progress=print, masks: str = DEFAULT_MASKS,
                 segmenter_factory: Callable[[], Segmenter] | None = None, perturb_rad: float = 0.0,
                 policy: str | None = None, expert_weight: float = DEFAULT_EXPERT_WEIGHT,
-                opening: str = "foot") -> list[Path]:
+                opening: str = "foot", placement: str = "mark") -> list[Path]:
     """Write ``count`` demos into ``out`` (created); returns the files. Each file is committed whole.
 
     ``masks``: "oracle" or a segmenter name ("builtin"); ``segmenter_factory`` builds that segmenter
     (default: the registered backend of that name). ``policy`` (a checkpoint, "shipped") makes them
     labelled rollouts (``demo_frames``'s driver), the policy seeing the masks ``masks`` names. ``opening``:
-    how wide the expert opens the sock (console/sim/expert.py OPENINGS)."""
+    how wide the expert opens the sock (console/sim/expert.py OPENINGS); ``placement``: where each demo's
+    foot is put down (console/sim/variation.py PLACEMENTS)."""
     from console.data.episodes import EpisodeWriter
 
     if masks not in MASK_SOURCES:
@@ -209,6 +217,8 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
         raise UserError(f"--expert-weight must be between 0 and 1, got {expert_weight:g}")
     if opening not in OPENINGS:
         raise UserError(f"--opening must be one of {', '.join(OPENINGS)}, got {opening!r}")
+    if placement not in PLACEMENTS:
+        raise UserError(f"--placement must be one of {', '.join(PLACEMENTS)}, got {placement!r}")
     width = check_width(image_width)
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -228,13 +238,13 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
     for i, (cond, s) in enumerate(demo_conditions(count, seed)):
         kind = "demo" if policy is None else "rollout"  # rollouts can share a folder with the demos
         path = out / f"{kind}_{i:03d}_angle{int(cond.foot_angle_deg)}_seed{s}.h5"
-        meta = demo_meta(model, cond, s, masks, perturb_rad, policy, expert_weight, opening)
+        meta = demo_meta(model, cond, s, masks, perturb_rad, policy, expert_weight, opening, placement)
         segmented = None if masks == "oracle" else SegmentedMasks(masks, segmenter_factory)
         judge = Judge(ticks)
         writer = EpisodeWriter(path, meta)
         try:
             for frame, step in demo_frames(model, world, cond, s, ticks, width, segmented, perturb_rad, driver,
-                                           expert_weight, opening):
+                                           expert_weight, opening, placement):
                 writer.append(frame)
                 judge.observe(step)
             result = judge.result()
@@ -261,5 +271,6 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
 def run_cli(args) -> int:
     write_demos(Path(args.out), int(args.count), int(args.seed), int(args.image_size), int(args.ticks),
                 masks=args.masks, perturb_rad=float(args.perturb), policy=args.policy,
-                expert_weight=float(args.expert_weight), opening=args.opening)
+                expert_weight=float(args.expert_weight), opening=args.opening,
+                placement=args.placement)
     return 0

@@ -16,7 +16,7 @@ Every range is a named constant with its source: the note (notes/sim.md), the pa
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -25,6 +25,13 @@ from console.sim.scene import FOOT_BREADTH_RATIO, SceneCondition
 # ---- the foot on the footrest
 HEEL_OFFSET_X_M = (-0.02, 0.02)  # assumed; the paper did not measure posture ("natural sitting posture")
 HEEL_OFFSET_Y_M = (-0.02, 0.02)  # assumed; sideways on the footrest
+# Where the foot is put down, for demos (``placed``): "mark", the heel on the footrest's mark as above;
+# "spread", the heel anywhere from 6 cm nearer the robot (the footrest's front edge; the offset is along the
+# world x, away from the robot) to 2 cm further away. A 19 cm foot's toes then reach where a 25 cm foot's
+# toes are (the heel of every foot rests on the mark), so demos of the one 19 cm foot show toes near the
+# robot. The expert dresses the 19 cm foot 12/12 at -3, -5 and -6 cm (three angles, seeds 1-4).
+PLACEMENTS = ("mark", "spread")
+SPREAD_HEEL_OFFSET_X_M = (-0.06, 0.02)
 FOOT_YAW_DEG = (-6.0, 6.0)  # assumed; toes turned in or out about the vertical
 FOOT_ANGLE_OFFSET_DEG = (-3.0, 3.0)  # assumed; around the condition's 30/40/50 deg (paper's settings)
 ANKLE_STIFFNESS_FACTOR = (0.7, 1.4)  # assumed, log-uniform; on the condition's stiffness (muscle tone)
@@ -112,6 +119,17 @@ def draw_variation(condition: SceneCondition, seed: int) -> TrialVariation:
         foot_height_scale=condition.foot_height_scale or height, skin_rgb=skin, grip_offset_m=grip,
         grip_rest_width_scale=rest, arm_offsets_rad=arms, camera_rpy_deg=camera, exposure_gain=exposure,
         image_noise_sigma=noise, noise_seed=noise_seed)
+
+
+def placed(variation: TrialVariation, placement: str, seed: int) -> TrialVariation:
+    """``variation`` with the heel put down as ``placement`` says (PLACEMENTS). "spread" redraws only the
+    heel's forward offset, from its own stream of ``seed``: everything else stays the trial's own."""
+    if placement not in PLACEMENTS:
+        raise ValueError(f"unknown placement {placement!r}; choose one of {', '.join(PLACEMENTS)}")
+    if placement == "mark":
+        return variation
+    x = float(np.random.default_rng([int(seed) & 0xFFFFFFFF, STREAM, 1]).uniform(*SPREAD_HEEL_OFFSET_X_M))
+    return replace(variation, heel_offset_m=(x, variation.heel_offset_m[1]))
 
 
 def expose(rgb: np.ndarray, variation: TrialVariation, tick: int) -> np.ndarray:

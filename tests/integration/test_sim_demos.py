@@ -153,6 +153,46 @@ def test_demos_opened_to_the_socks_width_stretch_it_further_on_the_19_cm_foot(tm
         assert build_parser().parse_args(["demos", "--out", "d", "--opening", opening]).opening == opening
 
 
+def test_demos_of_a_foot_put_down_spread_show_its_toes_nearer_the_robot(tmp_path, capsys):
+    """The notes say where each heel was put; the foot's mask moves toward the robot with it."""
+    from console.sim.variation import SPREAD_HEEL_OFFSET_X_M
+
+    def first_frame(folder, *extra):
+        assert main(["demos", "--count", "3", "--seed", "2", "--out", str(folder), "--image-size", "64",
+                     "--ticks", "1", "--masks", "oracle", *extra]) == 0
+        out = []
+        for path in sorted(folder.glob("*.h5")):
+            with h5py.File(path) as f:
+                out.append((f["frames"]["masks"][0, 1], json.loads(f.attrs["meta"])["notes"]))
+        return out
+
+    mark, spread = first_frame(tmp_path / "mark"), first_frame(tmp_path / "spread", "--placement", "spread")
+    heels = []
+    for (_, notes_mark), (_, notes_spread) in zip(mark, spread, strict=True):
+        assert "put down" not in notes_mark
+        heel_cm = float(notes_spread.split("(heel ")[1].split(" cm")[0])
+        assert 100 * SPREAD_HEEL_OFFSET_X_M[0] - 0.05 <= heel_cm <= 100 * SPREAD_HEEL_OFFSET_X_M[1] + 0.05
+        heels.append(heel_cm)
+    # seed 2 puts the heel 5.5 cm nearer the robot: at every angle the toes reach further down the image, as a
+    # longer foot's do
+    assert heels == [-5.5] * 3
+    for (mask_mark, _), (mask_spread, _) in zip(mark, spread, strict=True):
+        lowest = [int(np.nonzero(m.any(axis=1))[0].max()) for m in (mask_mark, mask_spread)]
+        assert lowest[1] > lowest[0], lowest
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["demos", "--count", "1", "--out", str(tmp_path / "bad"), "--placement", "far"])
+    assert "--placement" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+    with pytest.raises(UserError, match="--placement must be one of mark, spread, got 'far'"):
+        write_demos(tmp_path / "bad", 1, placement="far")
+    assert not (tmp_path / "bad").exists()
+    from console.cli import build_parser  # the parser offers every placement the sim has
+    from console.sim.variation import PLACEMENTS
+
+    for placement in PLACEMENTS:
+        assert build_parser().parse_args(["demos", "--out", "d", "--placement", placement]).placement == placement
+
+
 def test_labelled_rollouts_execute_the_policy_blend_and_record_the_experts_command(tmp_path, capsys, robot_model):
     """DAgger: a policy drives the arms (blended with the expert), the label is the expert's command.
     Through the gather (its first 25 ticks, a joint-space blend) the expert reads neither the arm nor the

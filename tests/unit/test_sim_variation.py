@@ -125,6 +125,22 @@ def test_every_drawn_value_stays_inside_its_documented_range(robot_model):
         assert np.abs(step.q[idx] - home[idx]).max() <= math.radians(V.ARM_START_DEG) + 1e-9
 
 
+def test_a_spread_placement_moves_only_the_heel_along_the_footrest_within_its_range():
+    cond = SceneCondition(foot_length_cm=19.0, foot_angle_deg=40.0)
+    xs = []
+    for seed in range(200):
+        v = draw_variation(cond, seed)
+        assert V.placed(v, "mark", seed) is v
+        spread = V.placed(v, "spread", seed)
+        assert spread == replace(v, heel_offset_m=(spread.heel_offset_m[0], v.heel_offset_m[1]))
+        assert V.SPREAD_HEEL_OFFSET_X_M[0] <= spread.heel_offset_m[0] <= V.SPREAD_HEEL_OFFSET_X_M[1]
+        assert V.placed(v, "spread", seed) == spread  # the seed alone decides it
+        xs.append(spread.heel_offset_m[0])
+    assert min(xs) < -0.05 and max(xs) > 0.0  # far nearer the robot and behind the mark: really drawn
+    with pytest.raises(ValueError, match="unknown placement 'far'; choose one of mark, spread"):
+        V.placed(NOMINAL, "far", 0)
+
+
 def test_the_nominal_trial_is_the_bare_condition(robot_model):
     world = DressingWorld(robot_model, COND, 5, variation=NOMINAL)
     assert np.allclose(world.last.q, robot_model.pose("dressing_home"))
