@@ -139,18 +139,25 @@ def test_demos_opened_to_the_socks_width_stretch_it_further_on_the_19_cm_foot(tm
     assert sock > foot + 5.0, (foot, sock)  # 2 cm wider: about 9 N more on each thumb
     assert "opening the sock to the sock's width" in meta_sock["notes"]
     assert "opening" not in meta_foot["notes"]
-    capsys.readouterr()
-    with pytest.raises(SystemExit):
-        main(["demos", "--count", "1", "--out", str(tmp_path / "bad"), "--opening", "wide"])
-    assert "--opening" in capsys.readouterr().err and not (tmp_path / "bad").exists()
-    with pytest.raises(UserError, match="--opening must be one of foot, sock, got 'wide'"):
-        write_demos(tmp_path / "bad", 1, opening="wide")
-    assert not (tmp_path / "bad").exists()
-    from console.cli import build_parser  # the parser offers every opening the expert has
     from console.sim.expert import OPENINGS
 
-    for opening in OPENINGS:
-        assert build_parser().parse_args(["demos", "--out", "d", "--opening", opening]).opening == opening
+    assert_choice_refused_and_offered(tmp_path, capsys, "opening", "wide", OPENINGS)
+
+
+def assert_choice_refused_and_offered(tmp_path, capsys, option, bad, values):
+    """A bad ``--option`` value is refused with one line by the parser and by ``write_demos``, writing no
+    folder, and the parser offers every value the sim has (the CLI lists its choices itself)."""
+    from console.cli import build_parser
+
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["demos", "--count", "1", "--out", str(tmp_path / "bad"), f"--{option}", bad])
+    assert f"--{option}" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+    with pytest.raises(UserError, match=f"--{option} must be one of {', '.join(values)}, got '{bad}'"):
+        write_demos(tmp_path / "bad", 1, **{option: bad})
+    assert not (tmp_path / "bad").exists()
+    for value in values:
+        assert getattr(build_parser().parse_args(["demos", "--out", "d", f"--{option}", value]), option) == value
 
 
 def test_demos_of_a_foot_put_down_spread_show_its_toes_nearer_the_robot(tmp_path, capsys):
@@ -179,18 +186,9 @@ def test_demos_of_a_foot_put_down_spread_show_its_toes_nearer_the_robot(tmp_path
     for (mask_mark, _), (mask_spread, _) in zip(mark, spread, strict=True):
         lowest = [int(np.nonzero(m.any(axis=1))[0].max()) for m in (mask_mark, mask_spread)]
         assert lowest[1] > lowest[0], lowest
-    capsys.readouterr()
-    with pytest.raises(SystemExit):
-        main(["demos", "--count", "1", "--out", str(tmp_path / "bad"), "--placement", "far"])
-    assert "--placement" in capsys.readouterr().err and not (tmp_path / "bad").exists()
-    with pytest.raises(UserError, match="--placement must be one of mark, spread, got 'far'"):
-        write_demos(tmp_path / "bad", 1, placement="far")
-    assert not (tmp_path / "bad").exists()
-    from console.cli import build_parser  # the parser offers every placement the sim has
     from console.sim.variation import PLACEMENTS
 
-    for placement in PLACEMENTS:
-        assert build_parser().parse_args(["demos", "--out", "d", "--placement", placement]).placement == placement
+    assert_choice_refused_and_offered(tmp_path, capsys, "placement", "far", PLACEMENTS)
 
 
 def test_labelled_rollouts_execute_the_policy_blend_and_record_the_experts_command(tmp_path, capsys, robot_model):
