@@ -40,7 +40,7 @@ from console.sim.expert import OPENINGS, ScriptedExpert
 from console.sim.judge import Judge
 from console.sim.render import check_width, image_height, relative_inverse_depth
 from console.sim.scene import SceneCondition
-from console.sim.variation import PLACEMENTS, draw_variation, placed
+from console.sim.variation import PLACEMENTS, TrialVariation, draw_variation, placed
 from console.sim.world import DressingWorld
 
 DEMO_ANGLES = (30.0, 40.0, 50.0)
@@ -124,7 +124,7 @@ class CommandPerturbation:
 def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: int, ticks: int,
                 image_width: int, segmented: SegmentedMasks | None = None,
                 perturb_rad: float = 0.0, driver=None, expert_weight: float = DEFAULT_EXPERT_WEIGHT,
-                opening: str = "foot", placement: str = "mark") -> Iterator[tuple[EpisodeFrame, object]]:
+                opening: str = "foot", variation: TrialVariation | None = None) -> Iterator[tuple[EpisodeFrame, object]]:
     """The frames of one expert demo (and each tick's WorldStep). The image is the camera's view at
     the start of the tick, the command the expert's answer to it; q/tau are measured then too.
     Masks from ``segmented`` (a fresh one per demo), else the oracle's. ``perturb_rad`` > 0 executes
@@ -132,9 +132,9 @@ def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: in
     ``driver`` (a controller: ``reset(condition, seed)``, ``act(observation)``) makes it a labelled
     rollout: the arms execute ``expert_weight`` x the expert's command + the rest x the driver's, and
     the label is the expert's command limited to one tick's reach from the measured arm. ``opening``: how
-    wide the expert opens the sock (console/sim/expert.py OPENINGS); ``placement``: where the foot is put
-    down (console/sim/variation.py PLACEMENTS)."""
-    variation = placed(draw_variation(condition, seed), placement, seed)
+    wide the expert opens the sock (console/sim/expert.py OPENINGS); ``variation``: the trial's, which the
+    world and the expert share (default: drawn from condition and seed)."""
+    variation = draw_variation(condition, seed) if variation is None else variation
     step = world.reset(condition, seed, variation=variation)
     expert = ScriptedExpert(model, condition, seed, variation=variation, opening=opening)
     arm = model.arm_indices
@@ -174,13 +174,12 @@ def demo_frames(model, world: DressingWorld, condition: SceneCondition, seed: in
 
 def demo_meta(model, condition: SceneCondition, seed: int, masks: str = "oracle", perturb_rad: float = 0.0,
               policy: str | None = None, expert_weight: float = DEFAULT_EXPERT_WEIGHT,
-              opening: str = "foot", placement: str = "mark") -> EpisodeMeta:
+              opening: str = "foot", placement: str = "mark", heel_offset_x_m: float = 0.0) -> EpisodeMeta:
     perturbed = f", commands executed with {perturb_rad:g} rad joint noise (labels clean)" if perturb_rad > 0 else ""
     if opening != "foot":
         perturbed += f", the expert opening the sock to the {opening}'s width"
     if placement != "mark":
-        heel_x = placed(draw_variation(condition, seed), placement, seed).heel_offset_m[0]
-        perturbed += (f", the foot put down {placement} (heel {100 * heel_x:+.1f} cm from the footrest's "
+        perturbed += (f", the foot put down {placement} (heel {100 * heel_offset_x_m:+.1f} cm from the footrest's "
                       "mark, negative toward the robot)")
     if policy is not None:
         perturbed += (f", arms driven by policy {policy} blended with the expert at weight {expert_weight:g} "
@@ -238,13 +237,15 @@ def write_demos(out: Path, count: int, seed: int = 0, image_width: int = 128, ti
     for i, (cond, s) in enumerate(demo_conditions(count, seed)):
         kind = "demo" if policy is None else "rollout"  # rollouts can share a folder with the demos
         path = out / f"{kind}_{i:03d}_angle{int(cond.foot_angle_deg)}_seed{s}.h5"
-        meta = demo_meta(model, cond, s, masks, perturb_rad, policy, expert_weight, opening, placement)
+        variation = placed(draw_variation(cond, s), placement, s)
+        meta = demo_meta(model, cond, s, masks, perturb_rad, policy, expert_weight, opening, placement,
+                         variation.heel_offset_m[0])
         segmented = None if masks == "oracle" else SegmentedMasks(masks, segmenter_factory)
         judge = Judge(ticks)
         writer = EpisodeWriter(path, meta)
         try:
             for frame, step in demo_frames(model, world, cond, s, ticks, width, segmented, perturb_rad, driver,
-                                           expert_weight, opening, placement):
+                                           expert_weight, opening, variation):
                 writer.append(frame)
                 judge.observe(step)
             result = judge.result()
