@@ -130,6 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "fine-tune it, e.g. on demos plus labelled rollouts (demos --policy)")
     t.add_argument("--candidate-every", type=int, default=None, metavar="K",
                    help="save a candidate checkpoint every K epochs (default: the preset's; 0: none)")
+    t.add_argument("--candidate-init", action="store_true",
+                   help="with --init: the starting weights are candidate epoch 0 too, so --select-by-rollouts keeps "
+                   "the input when no fine-tuned epoch dresses or inserts more")
     t.add_argument("--select-by-rollouts", type=int, default=None, metavar="N",
                    help="keep the candidate that dresses best in N closed-loop rollouts per training angle on "
                    "validation seeds (from 10000), not the best held-out loss")

@@ -10,8 +10,10 @@ through the console's perception path with the segmenter the recipe targets (bui
 
 Rule: the highest dress rate; ties -> the highest insert rate (with few rollouts most candidates tie
 at 0 dressed, and inserting is the step before dressing); ties -> the lower held-out loss; ties -> the
-later epoch. The winner is copied to ``--out`` (with the selection in its train summary) and every
-candidate's results are written beside it: ``<out>.selection.json`` and ``<out>.selection.md``.
+later epoch. A fine-tune's input competes as epoch 0 when training saved it (``train --init CKPT
+--candidate-init``), so a round that makes nothing better keeps it. The winner is copied to ``--out``
+(with the selection in its train summary) and every candidate's results are written beside it:
+``<out>.selection.json`` and ``<out>.selection.md``.
 
 Wiring lives here, above console/policy (which never imports the sim or the evaluation) and beside
 console/evaluate.py, whose ``run_specs`` runs the rollouts (``--workers``).

@@ -99,6 +99,10 @@ class TrainConfig:
     # Episodes drawn (uniformly, afresh) for each epoch; 0 = all of them. Fine-tuning on aggregated labelled
     # rollouts otherwise costs more every round (docs/policy.md "A fine-tune of bounded cost").
     episodes_per_epoch: int = 0
+    # With ``init``: save the starting weights as candidate epoch 0, scored on this run's held-out split, so a
+    # closed-loop selection keeps the input when no fine-tuned epoch beats it (a DAgger round's selection often
+    # has nothing but failures to choose from: docs/policy.md).
+    candidate_init: bool = False
 
     def __post_init__(self):
         """The ranges behind the command line's training flags (``train_from_args`` names the flag)."""
@@ -266,6 +270,12 @@ def evaluate(model: PolicyModel, data: dict, cfg: TrainConfig) -> dict:
     return result
 
 
+def score_of(model: PolicyModel, held_data: dict | None, train_data: dict, cfg: TrainConfig) -> tuple[float, dict | None]:
+    """An epoch's score (the held-out total, or the training total without held-out episodes) and its terms."""
+    held = evaluate(model, held_data, cfg) if held_data is not None else None
+    return (held["total"] if held else evaluate(model, train_data, cfg)["total"]), held
+
+
 def resume_path(out: Path) -> Path:
     return out.with_name(out.name + ".resume")
 
@@ -358,6 +368,9 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
             "init": identity["init"],
             "augmentation": asdict(tc.augmentation) | {"images": kind}})
 
+    if tc.candidate_init and init is not None and start == 0:  # the input, scored as every epoch is
+        score, held = score_of(model, held_data, train_data, tc)
+        save_checkpoint(candidates_dir(out) / "epoch_00000.pt", checkpoint_at(0, score, held))
     t_start = last_resume_save = time.perf_counter()
     n, steps = len(train_idx), dataset.num_steps
     across = tc.angle_mix > 0 and tc.angle_mix_partner == "other_angle" and n > 1
@@ -394,8 +407,7 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
                 sums["total"] += loss.item()
                 count += 1
         train_terms = {k: v / count for k, v in sums.items()}
-        held = evaluate(model, held_data, tc) if held_data is not None else None
-        score = held["total"] if held else evaluate(model, train_data, tc)["total"]
+        score, held = score_of(model, held_data, train_data, tc)
         history.append({"epoch": epoch + 1, "episodes": len(order), "train": train_terms, "held_out": held})
         if score < best_loss:
             best_loss, best_epoch = score, epoch + 1
@@ -420,7 +432,7 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
 
 def _resume_identity(identity: dict) -> dict:
     """What must match to resume: all but the epoch count (a run may be extended) and machine settings."""
-    machine = ("epochs", "threads", "resume_every_s", "candidate_every")
+    machine = ("epochs", "threads", "resume_every_s", "candidate_every", "candidate_init")
     given = {**asdict(TrainConfig()), **identity["train_config"]}  # keys added since: their defaults
     return {**identity, "train_config": {k: v for k, v in given.items() if k not in machine}}
 
@@ -469,7 +481,7 @@ def network_overrides(args) -> dict:
 # The command line's training flags: argparse dest -> the TrainConfig field it sets (it checks them).
 TRAIN_FLAGS = {"angle_mix": "angle_mix", "angle_mix_partner": "angle_mix_partner", "lr_final": "lr_final",
                "input_noise": "vector_noise", "detach_keypoint_target": "keypoint_target_detached",
-               "episodes_per_epoch": "episodes_per_epoch"}
+               "episodes_per_epoch": "episodes_per_epoch", "candidate_init": "candidate_init"}
 
 
 def training_overrides(args) -> dict:
@@ -485,7 +497,7 @@ def train_from_args(args) -> TrainResult:
     """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]
     [--no-augment] [--candidate-every K] [--init CKPT] [--temperature T] [--angle-horizon H] [--mask-centroid]
     [--angle-mix F] [--angle-mix-partner P] [--lr-final R] [--input-noise S] [--detach-keypoint-target]
-    [--episodes-per-epoch N]``
+    [--episodes-per-epoch N] [--candidate-init]``
     (closed-loop selection is added above, in console/selection.py)."""
     cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
                              args.candidate_every, args.angle_output)
@@ -509,6 +521,8 @@ def train_from_args(args) -> TrainResult:
             raise UserError(f"{flag_names(network)} belong(s) to the network: with --init the checkpoint's own is kept")
         init = load_checkpoint(resolve_checkpoint(args.init))
         cfg = init.config
+    elif tc.candidate_init:
+        raise UserError("--candidate-init needs --init CKPT: without it there are no starting weights to keep")
     dataset = load_demos(args.demos, cfg)
     aug = tc.augmentation
     print(f"training {args.preset}/{cfg.variant} ({cfg.angle_output} angles) on {dataset.num_episodes} episodes x {dataset.num_steps} steps "

@@ -89,7 +89,28 @@ def test_selection_rolls_out_every_candidate_and_keeps_the_one_the_rule_picks(de
     assert clicked[0] == ("sock",) and clicked[-1] == ()
 
 
+def test_a_fine_tune_with_candidate_init_rolls_out_its_input_as_epoch_0(demos, tmp_path):
+    first = tmp_path / "first.pt"
+    assert main(["train", "--demos", str(demos), "--out", str(first), "--preset", "tiny", "--epochs", "1"]) == 0
+    out = tmp_path / "round.pt"
+    assert main(["train", "--demos", str(demos), "--out", str(out), "--preset", "tiny", "--epochs", "2",
+                 "--init", str(first), "--candidate-init", "--candidate-every", "1",
+                 "--select-by-rollouts", "1", "--select-ticks", "12"]) == 0
+    record = json.loads((tmp_path / "round.pt.selection.json").read_text())
+    assert [c["path"] for c in record["candidates"]] == ["epoch_00000.pt", "epoch_00001.pt", "epoch_00002.pt"]
+    start, given = load_checkpoint(candidates_dir(out) / "epoch_00000.pt"), load_checkpoint(first)
+    assert all(torch.equal(given.state_dict[k], v) for k, v in start.state_dict.items())  # the input itself
+    assert start.normalizer.to_dict() == given.normalizer.to_dict()
+    assert start.train_summary["epoch"] == 0 and start.train_summary["init"] == str(first)
+    zero = record["candidates"][0]
+    assert zero["trials"] == 3 and zero["held_out_loss"] == start.train_summary["held_out_loss"] > 0
+    rows = [CandidateResult(c["path"], c["epoch"], c["held_out_loss"], c["trials"], c["dressed"], c["inserted"])
+            for c in record["candidates"]]
+    assert record["chosen"] == choose(rows).path  # the input competes under the same rule
+
+
 @pytest.mark.parametrize("flags,words", [
+    (["--candidate-init"], "--candidate-init needs --init"),
     (["--select-by-rollouts", "0", "--candidate-every", "1"], "--select-by-rollouts must be at least 1"),
     (["--select-by-rollouts", "1"], "needs candidates"),
     (["--select-by-rollouts", "1", "--candidate-every", "1", "--select-ticks", "0"], "--select-ticks"),
