@@ -109,6 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "there each tick (default: the preset's 1, the paper's next step)")
     t.add_argument("--mask-centroid", action="store_true",
                    help="give the LSTM each mask's centre and mean depth as one more keypoint per object")
+    t.add_argument("--clock-ticks", type=int, default=None, metavar="N",
+                   help="the angle LSTM also reads the run's clock, min(tick, N) / N (default: none, the paper's); "
+                   "N the demos' length, e.g. 210")
     t.add_argument("--angle-mix", type=float, default=None, metavar="F",
                    help="while training, pull each episode's angle input toward another episode's by up to F "
                    "(0-1), so the camera, not the recorded angles, must say which demo this is (docs/policy.md)")

@@ -49,12 +49,19 @@ class PolicyConfig:
     # spatial softmax with equal logits over the mask. It gives the LSTM where each object is from the first
     # epoch, while the learned keypoints still train (docs/policy.md "The angle input's shortcut").
     mask_centroid: bool = False
+    # The angle LSTM also reads the run's clock, min(t, N) / N at tick t since the run started (0: none, the paper).
+    # A head whose target is where the arm already is holds the arm there for good (the "not finished" stalls
+    # of docs/policy.md); with the clock among its inputs that state moves on in time. N: the demos' length, so
+    # the clock never leaves the range the network was trained on.
+    clock_ticks: int = 0
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
             raise ValueError(f"unknown variant {self.variant!r}; choose one of {', '.join(VARIANTS)}")
         if self.angle_horizon < 1:
             raise ValueError(f"angle_horizon must be at least 1 tick, got {self.angle_horizon}")
+        if self.clock_ticks < 0:
+            raise ValueError(f"clock_ticks must be 0 (no clock) or more ticks, got {self.clock_ticks}")
         if not self.temperature > 0:
             raise ValueError(f"temperature must be above 0, got {self.temperature:g}")
         if self.angle_output not in ANGLE_OUTPUTS:
@@ -84,6 +91,11 @@ class PolicyConfig:
         horizon's 1/H share), not sent as the paper's next angles: the runner then never holds for a
         warm-up, which would lose those steps for good."""
         return self.angle_output != "absolute" or self.angle_horizon > 1
+
+    @property
+    def angle_input_dim(self) -> int:
+        """Width of the angle LSTM's input: the joint angles, then the clock if there is one."""
+        return self.joint_dim + (1 if self.clock_ticks else 0)
 
     @property
     def map_size(self) -> int:

@@ -36,6 +36,7 @@ class StepInput(NamedTuple):
     angle: Tensor  # (B, J)
     torque: Tensor  # (B, torque_dim)
     tactile: Tensor  # (B, tactile_dim)
+    clock: Tensor | None = None  # (B, 1) ``PolicyModel.clock`` of the tick, with PolicyConfig.clock_ticks
 
 
 class StepOutput(NamedTuple):
@@ -67,7 +68,7 @@ class PolicyModel(nn.Module):
         if self.use_sk:
             self.sk_torque = SKVector(cfg.torque_dim, cfg.torque_groups, cfg.sk_mid, cfg.sk_kernels)
             self.sk_tactile = SKVector(cfg.tactile_dim, 1, cfg.sk_mid, cfg.sk_kernels)
-        dims = (cfg.keypoint_dim, cfg.joint_dim, cfg.torque_dim, cfg.tactile_dim)
+        dims = (cfg.keypoint_dim, cfg.angle_input_dim, cfg.torque_dim, cfg.tactile_dim)
         if cfg.variant == "no_hlstm":
             self.lstm: nn.Module = FlatLSTM(dims, cfg.flat_hidden)
             head_in = cfg.flat_hidden
@@ -93,6 +94,18 @@ class PolicyModel(nn.Module):
 
     def zero_state(self, batch: int) -> tuple:
         return self.lstm.zero_state(batch)
+
+    def clock(self, ticks: Tensor) -> Tensor:
+        """Ticks since the run started (...) -> the clock input (..., 1) in [0, 1] (PolicyConfig.clock_ticks)."""
+        n = self.config.clock_ticks
+        return (ticks.clamp(max=n).to(torch.float32) / n).unsqueeze(-1)
+
+    def _angle_input(self, angle: Tensor, clock: Tensor | None) -> Tensor:
+        if not self.config.clock_ticks:
+            return angle
+        if clock is None:
+            raise ValueError("this network reads a clock (clock_ticks): the step needs StepInput.clock")
+        return torch.cat((angle, clock), -1)
 
     def attend(self, images: Tensor) -> tuple[Tensor, Tensor]:
         """images (N, O, C, H, W) -> keypoints (N, O, k', 3), attention maps (N, O, k, S, S); k' = k, plus
@@ -140,7 +153,7 @@ class PolicyModel(nn.Module):
         enc_pts, att = self.attend(x.images)
         b = enc_pts.shape[0]
         torque, tactile = self.somatosensory(x.torque, x.tactile)
-        hs, state = self.lstm([enc_pts.reshape(b, -1), x.angle, torque, tactile], state)
+        hs, state = self.lstm([enc_pts.reshape(b, -1), self._angle_input(x.angle, x.clock), torque, tactile], state)
         dec_pts, angle, torque_next, tactile_next = self.predict(hs)
         images = self.decode(self.features(x.images), dec_pts) if decode_images else enc_pts.new_zeros(0)
         return StepOutput(images, angle, torque_next, tactile_next, enc_pts, dec_pts, state, att)
@@ -148,7 +161,7 @@ class PolicyModel(nn.Module):
     def forward_window(self, inputs: dict, t0: int, t1: int, state: tuple | None = None):
         """Teacher-forced steps t0 .. t1-1, numerically the same as calling ``step`` for each.
 
-        inputs: name -> (B, T, ...) for images, angle, torque, tactile. Only the LSTM runs step by
+        inputs: name -> (B, T, ...) for images, angle, torque, tactile; step t's clock is ``clock(t)``. Only the LSTM runs step by
         step; the convolutions, SK blocks, heads and decoders run once on the whole window (B * W
         frames), which is what makes CPU training affordable. Returns predictions name -> (B, W, ...)
         (images, angle, torque, tactile, dec_pts), encoder keypoints of steps t0 .. t1 (B, W + 1, O, k, 3)
@@ -163,6 +176,9 @@ class PolicyModel(nn.Module):
                                              inputs["tactile"][:, t0:t1].reshape(b * w, -1))
         torque, tactile = torque.view(b, w, -1), tactile.view(b, w, -1)
         angle = inputs["angle"][:, t0:t1]
+        if self.config.clock_ticks:
+            clock = self.clock(torch.arange(t0, t1)).expand(b, w, 1)
+            angle = self._angle_input(angle, clock)
         steps = []
         for i in range(w):
             hs, state = self.lstm([enc[:, i].reshape(b, -1), angle[:, i], torque[:, i], tactile[:, i]], state)

@@ -98,14 +98,15 @@ def traced_step(model):
             super().__init__()
             self.model = model
 
-        def forward(self, images, angle, torque, tactile, state):
-            out = self.model.step(StepInput(images, angle, torque, tactile), state, decode_images=False)
+        def forward(self, images, angle, torque, tactile, clock, state):
+            clock = clock if model.config.clock_ticks else None
+            out = self.model.step(StepInput(images, angle, torque, tactile, clock), state, decode_images=False)
             return out.angle, out.torque, out.tactile, out.enc_pts, out.dec_pts, out.state
 
     c = model.config
     example = (torch.zeros(1, c.num_objects, c.image_channels, c.image_size, c.image_size),
                torch.zeros(1, c.joint_dim), torch.zeros(1, c.torque_dim), torch.zeros(1, c.tactile_dim),
-               model.zero_state(1))
+               torch.zeros(1, 1), model.zero_state(1))
     with torch.inference_mode(), warnings.catch_warnings():
         warnings.filterwarnings("ignore", category=DeprecationWarning, module="torch.jit")
         traced = torch.jit.trace(OnlineStep().eval(), example, check_trace=False)
@@ -136,6 +137,12 @@ class PolicyRunner:
         self._state = self.model.zero_state(1)
         self._tick = 0
         self._prev: dict[str, np.ndarray] | None = None  # last prediction, normalised; its angle is the target sent
+
+    def _clock(self):
+        """This tick's clock input (1, 1); zeros for a network without one (its traced step ignores it)."""
+        if not self.checkpoint.config.clock_ticks:
+            return self._torch.zeros(1, 1)
+        return self.model.clock(self._torch.tensor([self._tick]))
 
     def blend_ratio(self, tick: int) -> float:
         """Weight r of the measured angle in the commanded target at ``tick`` (0 = prediction only)."""
@@ -183,7 +190,7 @@ class PolicyRunner:
         with torch.inference_mode():
             angle, torque, tactile, enc_pts, dec_pts, self._state = self._step(
                 torch.from_numpy(images), *(torch.from_numpy(vec[n][None]) for n in ("angle", "torque", "tactile")),
-                self._state)
+                self._clock(), self._state)
         pred = {n: np.clip(v[0].numpy(), 0.0, 1.0) for n, v in (("angle", angle), ("torque", torque),
                                                                  ("tactile", tactile))}
         if cfg.steps_toward_head:

@@ -475,7 +475,7 @@ def given_flags(args, dests) -> dict:
 
 def network_overrides(args) -> dict:
     """The command line's changes to the preset's network: ``PolicyConfig`` field -> value (it checks them)."""
-    return given_flags(args, ("temperature", "angle_horizon", "mask_centroid"))
+    return given_flags(args, ("temperature", "angle_horizon", "mask_centroid", "clock_ticks"))
 
 
 # The command line's training flags: argparse dest -> the TrainConfig field it sets (it checks them).
@@ -496,7 +496,7 @@ def flag_names(fields) -> str:
 def train_from_args(args) -> TrainResult:
     """``dressing-console train --demos DIR --out CKPT [--variant] [--preset] [--epochs] [--seed] [--resume]
     [--no-augment] [--candidate-every K] [--init CKPT] [--temperature T] [--angle-horizon H] [--mask-centroid]
-    [--angle-mix F] [--angle-mix-partner P] [--lr-final R] [--input-noise S] [--detach-keypoint-target]
+    [--clock-ticks N] [--angle-mix F] [--angle-mix-partner P] [--lr-final R] [--input-noise S] [--detach-keypoint-target]
     [--episodes-per-epoch N] [--candidate-init]``
     (closed-loop selection is added above, in console/selection.py)."""
     cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,

@@ -111,7 +111,7 @@ def test_the_mask_centroid_keypoint_follows_the_mask_and_the_decoders_use_the_le
     model = PolicyModel(cfg)
     images = torch.zeros(1, 2, 1, 16, 16)
     images[0, 1, 0, 4:8, 4:8] = 0.5  # the foot at the top left
-    out = model.step(StepInput(images, *(v[:1] for v in step_input(cfg)[1:])))
+    out = model.step(StepInput(images, *(v[:1] for v in step_input(cfg)[1:4])))
     assert out.enc_pts.shape == out.dec_pts.shape == (1, 2, cfg.keypoints + 1, 3)
     assert out.images.shape == (1, 2, 1, 16, 16)
     moved = torch.roll(images, shifts=(6, 6), dims=(-2, -1))  # ... moved 6 px down and right
@@ -123,3 +123,32 @@ def test_the_mask_centroid_keypoint_follows_the_mask_and_the_decoders_use_the_le
         replace(TINY, variant="no_sam_dam", mask_centroid=True)
     with pytest.raises(ValueError, match="temperature must be above 0"):
         replace(TINY, temperature=0.0)
+
+
+@pytest.mark.parametrize("variant", ["full", "no_hlstm"])
+def test_a_clock_network_reads_the_ticks_since_the_run_started_in_training_as_online(variant):
+    """forward_window gives step t the clock of tick t, as the online step is given it, and the clock stops at N."""
+    from dataclasses import replace
+
+    torch.manual_seed(0)
+    cfg = replace(TINY, variant=variant, clock_ticks=4)
+    model = PolicyModel(cfg)
+    assert model.clock(torch.tensor([0, 2, 4, 9])).squeeze(-1).tolist() == [0.0, 0.5, 1.0, 1.0]
+    t = 7
+    seq = [step_input(cfg, seed=i) for i in range(t)]
+    data = {n: torch.stack([getattr(s, n) for s in seq], 1) for n in ("images", "angle", "torque", "tactile")}
+    with torch.no_grad():
+        first, _, state = model.forward_window(data, 0, 3, None)  # two windows: the second starts at tick 3
+        second, _, _ = model.forward_window(data, 3, t - 1, state)
+        state, stepped = None, []
+        for i in range(t - 1):
+            out = model.step(seq[i]._replace(clock=model.clock(torch.tensor([i, i]))), state)
+            state = out.state
+            stepped.append(out.angle)
+        assert torch.allclose(torch.cat((first["angle"], second["angle"]), 1), torch.stack(stepped, 1), atol=1e-6)
+        late = model.step(seq[0]._replace(clock=model.clock(torch.tensor([5, 5]))))  # the same inputs, later
+        assert not torch.allclose(late.angle, model.step(seq[0]._replace(clock=model.clock(torch.tensor([0, 0])))).angle)
+        with pytest.raises(ValueError, match="clock"):
+            model.step(seq[0])
+    with pytest.raises(ValueError, match="clock_ticks"):
+        replace(TINY, clock_ticks=-1)

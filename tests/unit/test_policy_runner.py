@@ -40,8 +40,13 @@ def observations(ep):
             for t in range(len(ep["q"]))]
 
 
-def test_online_steps_equal_the_teacher_forced_training_forward(setup):
+@pytest.mark.parametrize("clock_ticks", [0, 4])
+def test_online_steps_equal_the_teacher_forced_training_forward(setup, clock_ticks):
+    """With a clock (which stops at tick 4 of 7) the runner counts ticks from its reset, as training does."""
     eps, ds, norm, ck = setup
+    if clock_ticks:
+        torch.manual_seed(2)
+        ck = Checkpoint(replace(CFG, clock_ticks=clock_ticks), norm, PolicyModel(replace(CFG, clock_ticks=clock_ticks)).state_dict())
     model = ck.build_model()
     data = to_tensors(ds.subset([1]).normalized(norm))
     with torch.no_grad():
