@@ -161,8 +161,8 @@ class PolicyModel(nn.Module):
     def forward_window(self, inputs: dict, t0: int, t1: int, state: tuple | None = None):
         """Teacher-forced steps t0 .. t1-1, numerically the same as calling ``step`` for each.
 
-        inputs: name -> (B, T, ...) for images, angle, torque, tactile; step t's clock is ``clock(t)``. Only the LSTM runs step by
-        step; the convolutions, SK blocks, heads and decoders run once on the whole window (B * W
+        inputs: name -> (B, T, ...) for images, angle, torque, tactile; step t's clock is ``clock(t)``. Only the
+        LSTM runs step by step; the convolutions, SK blocks, heads and decoders run once on the whole window (B * W
         frames), which is what makes CPU training affordable. Returns predictions name -> (B, W, ...)
         (images, angle, torque, tactile, dec_pts), encoder keypoints of steps t0 .. t1 (B, W + 1, O, k, 3)
         (the last one is the target of the last prediction) and the state after step t1 - 1.
@@ -176,9 +176,8 @@ class PolicyModel(nn.Module):
                                              inputs["tactile"][:, t0:t1].reshape(b * w, -1))
         torque, tactile = torque.view(b, w, -1), tactile.view(b, w, -1)
         angle = inputs["angle"][:, t0:t1]
-        if self.config.clock_ticks:
-            clock = self.clock(torch.arange(t0, t1)).expand(b, w, 1)
-            angle = self._angle_input(angle, clock)
+        clock = self.clock(torch.arange(t0, t1)).expand(b, w, 1) if self.config.clock_ticks else None
+        angle = self._angle_input(angle, clock)
         steps = []
         for i in range(w):
             hs, state = self.lstm([enc[:, i].reshape(b, -1), angle[:, i], torque[:, i], tactile[:, i]], state)

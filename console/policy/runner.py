@@ -129,6 +129,7 @@ class PolicyRunner:
         self.config = config or RunnerConfig()
         self.model = checkpoint.build_model()
         self._step = traced_step(self.model)
+        self._no_clock = torch.zeros(1, 1)  # made once, not on every tick
         self.norm = checkpoint.normalizer
         self.reset()
 
@@ -139,9 +140,9 @@ class PolicyRunner:
         self._prev: dict[str, np.ndarray] | None = None  # last prediction, normalised; its angle is the target sent
 
     def _clock(self):
-        """This tick's clock input (1, 1); zeros for a network without one (its traced step ignores it)."""
+        """This tick's clock input (1, 1); for a network without one, a zero its traced step ignores."""
         if not self.checkpoint.config.clock_ticks:
-            return self._torch.zeros(1, 1)
+            return self._no_clock
         return self.model.clock(self._torch.tensor([self._tick]))
 
     def blend_ratio(self, tick: int) -> float:

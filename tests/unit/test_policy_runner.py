@@ -46,7 +46,8 @@ def test_online_steps_equal_the_teacher_forced_training_forward(setup, clock_tic
     eps, ds, norm, ck = setup
     if clock_ticks:
         torch.manual_seed(2)
-        ck = Checkpoint(replace(CFG, clock_ticks=clock_ticks), norm, PolicyModel(replace(CFG, clock_ticks=clock_ticks)).state_dict())
+        cfg = replace(CFG, clock_ticks=clock_ticks)
+        ck = Checkpoint(cfg, norm, PolicyModel(cfg).state_dict())
     model = ck.build_model()
     data = to_tensors(ds.subset([1]).normalized(norm))
     with torch.no_grad():
