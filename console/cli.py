@@ -98,9 +98,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--resume", action="store_true")
     t.add_argument("--no-augment", action="store_true", help="no mask/depth augmentation of the images")
-    t.add_argument("--angle-output", default=None, choices=["absolute", "delta", "hybrid"],
-                   help="what the angle head predicts: the next angles, the step from the measured angle, or "
-                   "both (default: the preset's)")
+    t.add_argument("--angle-output", default=None, choices=["absolute", "delta", "hybrid", "reference"],
+                   help="what the angle head predicts: the next angles, the step from the measured angle, both, or "
+                   "the next angles less the demos' mean at that tick (default: the preset's)")
     t.add_argument("--temperature", type=float, default=None, metavar="T",
                    help="the spatial softmax's temperature (default: the preset's 1e-4, at which a new network's "
                    "attention puts 0.99 of each map on one cell: a near arg-max; docs/policy.md)")

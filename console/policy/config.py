@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, fields
 CROP = 3  # pixels lost per side by the encoders' three 3x3 valid convolutions
 
 VARIANTS = ("full", "no_dam", "no_sknet", "no_hlstm", "no_sam_dam")
-ANGLE_OUTPUTS = ("absolute", "delta", "hybrid")
+ANGLE_OUTPUTS = ("absolute", "delta", "hybrid", "reference")
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,9 @@ class PolicyConfig:
     blur_sigma_px: float = 0.0  # Gaussian blur of masked depth at camera resolution before resizing
     # What the angle head predicts (docs/policy.md "Why the arms creep"): "absolute" (the paper: the next
     # angles), "delta" (the next target minus the measured angle, normalised on its own range) or "hybrid"
-    # (both; the target is the delta step pulled toward the absolute prediction by ``angle_anchor``).
+    # (both; the target is the delta step pulled toward the absolute prediction by ``angle_anchor``) or
+    # "reference" (the target minus the demos' mean target at that tick, ``Normalizer.reference``: at a zero
+    # residual the arm replays the demos' mean motion, and what the head learns is how this trial differs).
     angle_output: str = "absolute"
     angle_anchor: float = 0.2
     # The angle head predicts the target ``angle_horizon`` ticks ahead; online the arm's target moves 1/horizon

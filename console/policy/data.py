@@ -52,13 +52,19 @@ def prepare_images(config, masked_depth: np.ndarray | None, masks: np.ndarray | 
 
 @dataclass(frozen=True)
 class Normalizer:
-    """Per-channel min-max bounds of the vector modalities: x_n = (x - low) / (high - low)."""
+    """Per-channel min-max bounds of the vector modalities: x_n = (x - low) / (high - low).
+
+    ``reference`` (a "reference" angle head, PolicyConfig.angle_output): the training targets' mean per tick,
+    the origin the head's residual is measured from; the network's output means nothing without it, so it
+    travels with the bounds (into the checkpoint, a fine-tune and an average).
+    """
 
     low: dict[str, np.ndarray]  # modality -> (D,) physical units (rad, Nm, N)
     high: dict[str, np.ndarray]
+    reference: np.ndarray | None = None  # (T, J) rad
 
     @classmethod
-    def fit(cls, arrays: dict[str, np.ndarray]) -> Normalizer:
+    def fit(cls, arrays: dict[str, np.ndarray], reference: np.ndarray | None = None) -> Normalizer:
         """arrays: modality -> (..., D) training data only. Constant channels get high = low + 1e-6."""
         low, high = {}, {}
         for name, x in arrays.items():
@@ -66,7 +72,14 @@ class Normalizer:
             lo, hi = flat.min(0), flat.max(0)
             hi = np.where(hi - lo < 1e-6, lo + 1e-6, hi)
             low[name], high[name] = lo.astype(np.float32), hi.astype(np.float32)
-        return cls(low, high)
+        return cls(low, high, None if reference is None else np.asarray(reference, np.float32))
+
+    def reference_at(self, ticks) -> np.ndarray:
+        """The reference target at index ``ticks`` (int or (T,) ints) -> (J,) or (T, J) rad; past its end, its
+        last tick (the demos' robot holds its last target)."""
+        if self.reference is None:
+            raise ValueError("this normaliser has no reference trajectory (not a reference angle head)")
+        return self.reference[np.minimum(ticks, len(self.reference) - 1)]
 
     def normalize(self, name: str, x: np.ndarray) -> np.ndarray:
         lo, hi = self.low[name], self.high[name]
@@ -77,12 +90,16 @@ class Normalizer:
         return (np.asarray(x, np.float32) * (hi - lo) + lo).astype(np.float32)
 
     def to_dict(self) -> dict:
-        return {n: {"low": self.low[n].tolist(), "high": self.high[n].tolist()} for n in self.low}
+        d = {n: {"low": self.low[n].tolist(), "high": self.high[n].tolist()} for n in self.low}
+        return d if self.reference is None else d | {"reference": {"per_tick": self.reference.tolist()}}
 
     @classmethod
     def from_dict(cls, d: dict) -> Normalizer:
-        return cls({n: np.asarray(v["low"], np.float32) for n, v in d.items()},
-                   {n: np.asarray(v["high"], np.float32) for n, v in d.items()})
+        bounds = {n: v for n, v in d.items() if n != "reference"}
+        ref = d["reference"]["per_tick"] if "reference" in d else None
+        return cls({n: np.asarray(v["low"], np.float32) for n, v in bounds.items()},
+                   {n: np.asarray(v["high"], np.float32) for n, v in bounds.items()},
+                   None if ref is None else np.asarray(ref, np.float32))
 
 
 @dataclass(frozen=True)
@@ -139,14 +156,18 @@ class PolicyDataset:
         compliant joint (joint 7) lags its target, so a policy that learned the next *measured* angle
         and sends it as the target lags twice; learning the command avoids that. ``output`` (the
         config's ``angle_output``): "delta" makes that target minus the measured angle at t, normalised
-        as ``angle_delta``; "hybrid" puts the absolute and the delta target side by side. ``horizon`` k:
+        as ``angle_delta``; "hybrid" puts the absolute and the delta target side by side; "reference" makes
+        it the target minus ``norm.reference`` at its tick, normalised as ``angle_residual``. ``horizon`` k:
         the target after step t is the one of step t + k - 1 (``next_angle_target``).
         """
         out = {"images": self.images}
         out.update({n: norm.normalize(n, getattr(self, n)) for n in VECTORS})
         target = self.next_angle_target(angle_target, horizon)
         absolute = norm.normalize("angle", target)
-        if output != "absolute":
+        if output == "reference":
+            residual = target - norm.reference_at(np.arange(self.num_steps))
+            out["angle_target"] = norm.normalize("angle_residual", residual)
+        elif output != "absolute":
             delta = norm.normalize("angle_delta", self.angle_delta(target))
             out["angle_target"] = delta if output == "delta" else np.concatenate([absolute, delta], -1)
         elif angle_target == "command" or horizon > 1:

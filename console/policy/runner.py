@@ -156,8 +156,9 @@ class PolicyRunner:
 
     def _from_head(self, head: np.ndarray, q_arm: np.ndarray) -> np.ndarray:
         """This tick's target (rad) from the angle head (normalised). The head's target ``angle_horizon``
-        ticks ahead: the absolute prediction, the measured angle plus the predicted step (delta), or
-        that step pulled toward the absolute prediction by ``angle_anchor`` (hybrid); the target moves
+        ticks ahead: the absolute prediction, the measured angle plus the predicted step (delta),
+        that step pulled toward the absolute prediction by ``angle_anchor`` (hybrid), or the demos' mean
+        target at the next tick plus the predicted residual (reference); the target moves
         1/horizon of the way there from the last target sent (the measured angle on the first tick).
 
         Why from the last target, not the measured angle: under the sock's pull the arm lags its target
@@ -169,6 +170,8 @@ class PolicyRunner:
         q = np.asarray(q_arm, np.float32)
         if cfg.angle_output == "absolute":
             ahead = self.norm.denormalize("angle", head)
+        elif cfg.angle_output == "reference":
+            ahead = self.norm.reference_at(self._tick + 1) + self.norm.denormalize("angle_residual", head)
         else:
             ahead = q + self.norm.denormalize("angle_delta", head[-j:])
             if cfg.angle_output == "hybrid":

@@ -321,9 +321,13 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
     train_set = dataset.subset(train_idx)
     output, horizon = config.angle_output, config.angle_horizon
     fit = {n: getattr(train_set, n) for n in VECTORS}
-    if output != "absolute":
-        fit["angle_delta"] = train_set.angle_delta(train_set.next_angle_target(tc.angle_target, horizon))
-    norm = init.normalizer if init is not None else Normalizer.fit(fit)
+    target = train_set.next_angle_target(tc.angle_target, horizon)
+    reference = target.mean(0) if output == "reference" else None
+    if output == "reference":
+        fit["angle_residual"] = target - reference
+    elif output != "absolute":
+        fit["angle_delta"] = train_set.angle_delta(target)
+    norm = init.normalizer if init is not None else Normalizer.fit(fit, reference)
     train_data = to_tensors(train_set.normalized(norm, tc.angle_target, output, horizon))
     held_data = (to_tensors(dataset.subset(held_idx).normalized(norm, tc.angle_target, output, horizon))
                  if held_idx else None)

@@ -98,13 +98,15 @@ def test_output_stays_in_the_training_range_and_mixing_uses_the_last_prediction(
     assert np.allclose(a[0], b[0]) and not np.allclose(a[2], b[2])
 
 
-@pytest.mark.parametrize("output, horizon", [("delta", 1), ("hybrid", 1), ("absolute", 4), ("delta", 4)])
+@pytest.mark.parametrize("output, horizon", [("delta", 1), ("hybrid", 1), ("absolute", 4), ("delta", 4),
+                                             ("reference", 1), ("reference", 4)])
 def test_a_stepping_policy_goes_from_its_last_target_toward_its_head(setup, output, horizon):
-    from dataclasses import replace
-
     eps, ds, _, _ = setup
     cfg = replace(CFG, angle_output=output, angle_anchor=0.25, angle_horizon=horizon)
-    norm = Normalizer.fit({n: getattr(ds, n) for n in VECTORS} | {"angle_delta": ds.angle_delta(ds.angle)})
+    reference = ds.angle.mean(0)[:4] + 0.05  # shorter than the episode: its last tick holds
+    residual = ds.angle - reference[np.minimum(np.arange(T), 3)]
+    norm = Normalizer.fit({n: getattr(ds, n) for n in VECTORS} | {"angle_delta": ds.angle_delta(ds.angle),
+                                                                  "angle_residual": residual}, reference)
     ck = Checkpoint(cfg, norm, PolicyModel(cfg).state_dict())
     data = to_tensors(ds.subset([0]).normalized(norm, output=output, horizon=horizon))
     with torch.no_grad():
@@ -114,6 +116,8 @@ def test_a_stepping_policy_goes_from_its_last_target_toward_its_head(setup, outp
     q = np.stack([o.q_arm for o in obs[:-1]])
     if output == "absolute":
         ahead = norm.denormalize("angle", head)
+    elif output == "reference":  # the head at tick t is measured from the reference's tick t + 1
+        ahead = reference[[1, 2, 3, 3, 3, 3]] + norm.denormalize("angle_residual", head)
     else:
         ahead = q + norm.denormalize("angle_delta", head[:, -14:])
     if output == "hybrid":  # the step, pulled a quarter of the way toward the absolute prediction

@@ -228,6 +228,29 @@ def test_training_a_delta_policy_records_its_output_kind_and_its_delta_range(tmp
         replace(CFG, angle_output="velocity")
 
 
+def test_a_reference_policy_learns_each_episodes_difference_from_the_training_episodes_mean(tmp_path):
+    """The reference is the training split's mean target per tick; it reaches the checkpoint, and an episode
+    longer than it is measured from its last tick (a fine-tune's rollouts outlast the demos)."""
+    eps = synthetic_episodes(4, 8, 24, 32, seed=6)
+    for ep in eps:
+        ep["command"] = ep["q"] + 0.01
+    cfg = replace(CFG, angle_output="reference")
+    ds = PolicyDataset.from_sequences(cfg, eps, conditions=[{"foot_angle_deg": a} for a in (30, 40, 50, 30)])
+    tc = replace(PRESETS["tiny"][1], epochs=1, angle_target="command", held_out=1)
+    ck = load_checkpoint(train(cfg, ds, tmp_path / "r.pt", tc, progress=False).checkpoint)
+    train_idx = [ds.names.index(n) if ds.names else n for n in ck.data_summary["train_episodes"]]
+    target = ds.next_angle_target("command")
+    assert len(train_idx) == 3 and np.allclose(ck.normalizer.reference, target[train_idx].mean(0), atol=1e-6)
+    assert ck.normalizer.to_dict() == Normalizer.from_dict(ck.normalizer.to_dict()).to_dict()
+    data = ds.normalized(ck.normalizer, "command", "reference")["angle_target"]
+    assert np.allclose(ck.normalizer.denormalize("angle_residual", data) + ck.normalizer.reference, target, atol=1e-5)
+    longer = PolicyDataset.from_sequences(cfg, synthetic_episodes(1, 11, 24, 32, seed=7))
+    residual = ck.normalizer.denormalize("angle_residual", longer.normalized(ck.normalizer, output="reference")["angle_target"])
+    assert np.allclose(residual[0, 8:], longer.angle[0, 8:] - ck.normalizer.reference[-1], atol=1e-5)
+    with pytest.raises(ValueError, match="no reference trajectory"):
+        Normalizer.fit({"angle": ds.angle}).reference_at(0)
+
+
 def test_a_longer_angle_horizon_targets_the_command_that_many_ticks_ahead():
     eps = synthetic_episodes(2, 8, 24, 32, seed=5)
     for ep in eps:
