@@ -450,13 +450,12 @@ def _progress(start: int, total: int, enabled: bool):
 
 
 def preset_configs(preset: str, variant: str = "full", epochs: int | None = None, seed: int = 0,
-                   augment: bool = True, candidate_every: int | None = None,
-                   angle_output: str | None = None) -> tuple[PolicyConfig, TrainConfig]:
+                   augment: bool = True, candidate_every: int | None = None) -> tuple[PolicyConfig, TrainConfig]:
     """A preset's configs with the command line's overrides (``augment=False``: no image augmentation)."""
     if preset not in PRESETS:
         raise UserError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     cfg, tc = PRESETS[preset]
-    cfg = replace(cfg, variant=variant, angle_output=angle_output or cfg.angle_output)
+    cfg = replace(cfg, variant=variant)
     if epochs is not None:
         if epochs < 1:
             raise UserError(f"--epochs must be at least 1, got {epochs}")
@@ -479,7 +478,7 @@ def given_flags(args, dests) -> dict:
 
 def network_overrides(args) -> dict:
     """The command line's changes to the preset's network: ``PolicyConfig`` field -> value (it checks them)."""
-    return given_flags(args, ("temperature", "angle_horizon", "mask_centroid", "clock_ticks"))
+    return given_flags(args, ("angle_output", "temperature", "angle_horizon", "mask_centroid", "clock_ticks"))
 
 
 # The command line's training flags: argparse dest -> the TrainConfig field it sets (it checks them).
@@ -504,7 +503,7 @@ def train_from_args(args) -> TrainResult:
     [--episodes-per-epoch N] [--candidate-init]``
     (closed-loop selection is added above, in console/selection.py)."""
     cfg, tc = preset_configs(args.preset, args.variant, args.epochs, args.seed, not args.no_augment,
-                             args.candidate_every, args.angle_output)
+                             args.candidate_every)
     network = network_overrides(args)
     try:
         cfg = replace(cfg, **network)

@@ -114,14 +114,15 @@ def test_train_sets_the_attention_temperature_and_detaches_the_keypoint_target(t
     assert not (tmp_path / "x.pt").exists() and not (tmp_path / "y.pt").exists()
 
 
-def test_train_sets_the_horizon_the_mask_centroid_the_clock_and_the_angle_mix(tmp_path, capsys):
+def test_train_sets_the_output_the_horizon_the_mask_centroid_the_clock_and_the_angle_mix(tmp_path, capsys):
     write_demos(tmp_path / "demos")
     demos, out = str(tmp_path / "demos"), tmp_path / "mixed.pt"
     assert main(["train", "--demos", demos, "--out", str(out), "--preset", "tiny", "--epochs", "1",
-                 "--angle-horizon", "5", "--mask-centroid", "--clock-ticks", "210", "--angle-mix", "0.5", "--angle-mix-partner", "other_angle",
+                 "--angle-output", "reference", "--angle-horizon", "5", "--mask-centroid", "--clock-ticks", "210", "--angle-mix", "0.5", "--angle-mix-partner", "other_angle",
                  "--lr-final", "1e-5", "--input-noise", "0.02", "--episodes-per-epoch", "2"]) == 0
     ck = load_checkpoint(out)
     assert ck.config.angle_horizon == 5 and ck.config.mask_centroid is True and ck.config.clock_ticks == 210
+    assert ck.config.angle_output == "reference" and ck.normalizer.reference.shape == (ck.data_summary["steps"], 14)
     assert ck.train_summary["train_config"]["angle_mix"] == 0.5
     assert ck.train_summary["train_config"]["angle_mix_partner"] == "other_angle"
     assert ck.train_summary["train_config"]["lr_final"] == 1e-5
@@ -141,7 +142,8 @@ def test_train_sets_the_horizon_the_mask_centroid_the_clock_and_the_angle_mix(tm
                (["--angle-horizon", "0"], "--angle-horizon: angle_horizon must be at least 1 tick, got 0"),
                (["--clock-ticks", "-5"], "--clock-ticks: clock_ticks must be 0 (no clock) or more ticks, got -5"),
                (["--mask-centroid", "--variant", "no_sam_dam"], "--mask-centroid: mask_centroid needs masks"),
-               (["--mask-centroid", "--init", str(out)], "--mask-centroid belong(s) to the network")]
+               (["--mask-centroid", "--init", str(out)], "--mask-centroid belong(s) to the network"),
+               (["--angle-output", "reference", "--init", str(out)], "--angle-output belong(s) to the network")]
     for i, (flags, message) in enumerate(refused):
         assert main(["train", "--demos", demos, "--out", str(tmp_path / f"x{i}.pt"), "--preset", "tiny", *flags]) == 2
         assert message in capsys.readouterr().err
