@@ -37,7 +37,7 @@ class PolicyConfig:
     heatmap_sigma2: float = 0.1
     blur_sigma_px: float = 0.0  # Gaussian blur of masked depth at camera resolution before resizing
     # What the angle head predicts (docs/policy.md "Why the arms creep"): "absolute" (the paper: the next
-    # angles), "delta" (the next target minus the measured angle, normalised on its own range) or "hybrid"
+    # angles), "delta" (the next target minus the measured angle, normalised on its own range), "hybrid"
     # (both; the target is the delta step pulled toward the absolute prediction by ``angle_anchor``) or
     # "reference" (the target minus the demos' mean target at that tick, ``Normalizer.reference``: at a zero
     # residual the arm replays the demos' mean motion, and what the head learns is how this trial differs).
