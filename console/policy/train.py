@@ -322,8 +322,9 @@ def train(config: PolicyConfig, dataset: PolicyDataset, out: str | Path, train_c
     output, horizon = config.angle_output, config.angle_horizon
     fit = {n: getattr(train_set, n) for n in VECTORS}
     target = train_set.next_angle_target(tc.angle_target, horizon)
-    reference = target.mean(0) if output == "reference" else None
+    reference = None
     if output == "reference":
+        reference = target.mean(0)
         fit["angle_residual"] = target - reference
     elif output != "absolute":
         fit["angle_delta"] = train_set.angle_delta(target)
